@@ -1,0 +1,57 @@
+# Two commands on a fresh machine: `make run` and `make test`. Everything else is optional.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-stamp
+PORT ?= 8000
+
+.PHONY: install run test lint smoke dataset preview train export evaluate openapi examples neighbourhoods clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+run: install  ## serve the shipped weights on http://127.0.0.1:$(PORT)
+	GRASPSEG_PORT=$(PORT) $(BIN)/python -m app
+
+test: install  ## the whole test suite
+	$(BIN)/python -m pytest
+
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/hadolint Dockerfile
+
+smoke: install  ## start a real server and exercise it with curl
+	bash scripts/smoke.sh
+
+dataset: install  ## the default synthetic data set under data/ (about 20 s)
+	$(BIN)/graspseg-dataset --out data
+
+preview: install
+	$(BIN)/graspseg-preview --out docs/preview.png
+
+train: dataset  ## the shipped model's training run (resumable: add ARGS=--resume)
+	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_weighted.toml $(ARGS)
+
+export: install
+	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_weighted/best.pt --out weights/graspseg_dgcnn.pt
+
+evaluate: install
+	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data
+
+openapi: install
+	$(BIN)/graspseg-openapi
+
+examples: install
+	$(BIN)/graspseg-examples --out examples
+
+neighbourhoods: install  ## the neighbourhood comparison in docs/neighbourhoods.md
+	$(BIN)/python bench/neighbourhoods.py --out docs/neighbourhoods.md
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache

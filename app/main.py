@@ -1,0 +1,64 @@
+"""The ASGI app: ``app.main:app``. A factory so tests can build one per settings."""
+
+from __future__ import annotations
+
+import logging
+from contextlib import asynccontextmanager
+
+import anyio
+import numpy as np
+import torch
+from fastapi import FastAPI
+
+from app.errors import install_handlers
+from app.middleware import BodyLimit, RequestMetrics
+from app.routes import router
+from app.settings import Settings
+from app.state import ServiceState
+from model.inference import Segmenter
+
+log = logging.getLogger("graspseg")
+VERSION = "1.0.0"
+
+
+def load_model(state: ServiceState) -> None:
+    """Load and verify the weights, then warm up with one inference before reporting ready."""
+    segmenter = Segmenter.from_file(state.settings.weights)
+    rng = np.random.default_rng(0)
+    warm = rng.normal(size=(segmenter.points, 3)).astype(np.float32)
+    segmenter.segment(warm, 0)
+    state.segmenter = segmenter
+    state.ready = True
+    log.info("model %s %s ready (sha256 %s)", segmenter.card["name"], segmenter.card["version"], segmenter.card["sha256"])
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    state = ServiceState(settings=settings)
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI):
+        torch.set_num_threads(max(1, settings.torch_threads))
+        state.limiter = anyio.CapacityLimiter(max(1, settings.max_concurrency))
+        # A missing or tampered weights file raises here and stops start-up with its message.
+        await anyio.to_thread.run_sync(load_model, state)
+        yield
+        state.ready = False
+
+    app = FastAPI(
+        title="graspseg",
+        version=VERSION,
+        description="Where to grasp a household object: per-point graspable labels from an enhanced DGCNN.",
+        lifespan=lifespan,
+    )
+    app.state.service = state
+    install_handlers(app, lambda code: state.metrics.errors.labels(code).inc())
+    app.include_router(router)
+    app.add_middleware(
+        BodyLimit, max_bytes=settings.max_upload_bytes, on_reject=lambda: state.metrics.errors.labels("payload_too_large").inc()
+    )
+    app.add_middleware(RequestMetrics, metrics=state.metrics)
+    return app
+
+
+app = create_app()

@@ -1,0 +1,177 @@
+"""The routes: thin wrappers that validate the request, call ``model``, and shape the answer."""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated, Literal
+
+import anyio
+from fastapi import APIRouter, Depends, File, Form, Query, Request, UploadFile
+from fastapi.responses import PlainTextResponse, Response
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+
+from app.errors import ApiError
+from app.schemas import ClassInfo, ErrorResponse, IoU, ModelRef, SegmentResponse, Status, Timings
+from app.state import ServiceState
+from model.classes import CLASSES, UnknownClassError, resolve_class
+from model.io.errors import PointCloudError
+from model.io.pointcloud import write_ply
+from model.pipeline import RequestResult, segment_upload
+
+router = APIRouter()
+
+ERRORS = {
+    400: {"model": ErrorResponse, "description": "unreadable file (truncated, lying header, bad values)"},
+    401: {"model": ErrorResponse, "description": "missing or wrong API key (only when one is configured)"},
+    413: {"model": ErrorResponse, "description": "upload or point count over the limit"},
+    415: {"model": ErrorResponse, "description": "not PLY, NPY, NPZ or text"},
+    422: {"model": ErrorResponse, "description": "wrong parameters: unknown class, label count, too few points, NaN/Inf"},
+    503: {"model": ErrorResponse, "description": "model not ready, or the inference queue is full (see Retry-After)"},
+}
+
+
+def state_of(request: Request) -> ServiceState:
+    return request.app.state.service
+
+
+def require_key(request: Request) -> None:
+    """Bearer token or X-API-Key, compared in constant time; open when no key is configured."""
+    key = state_of(request).settings.api_key
+    if not key:
+        return
+    supplied = request.headers.get("x-api-key", "")
+    auth = request.headers.get("authorization", "")
+    if auth.lower().startswith("bearer "):
+        supplied = auth[7:].strip()
+    if not hmac.compare_digest(supplied.encode(), key.encode()):
+        raise ApiError(401, "unauthorized", "send the API key as 'Authorization: Bearer <key>' or 'X-API-Key: <key>'")
+
+
+def ready_state(request: Request) -> ServiceState:
+    state = state_of(request)
+    if not state.ready or state.segmenter is None:
+        raise ApiError(503, "not_ready", state.load_error or "the model is still loading; retry shortly", {"Retry-After": "1"})
+    return state
+
+
+@router.get("/healthz", response_model=Status, tags=["probes"])
+def healthz() -> Status:
+    """Liveness: 200 while the process runs."""
+    return Status(status="ok")
+
+
+@router.get("/readyz", response_model=Status, responses={503: ERRORS[503]}, tags=["probes"])
+def readyz(request: Request) -> Status:
+    """Readiness: 200 once the model is loaded, verified and warmed up."""
+    ready_state(request)
+    return Status(status="ready")
+
+
+@router.get("/classes", response_model=list[ClassInfo], tags=["model"])
+def classes() -> list[ClassInfo]:
+    """The six classes, their ids and what is graspable on each."""
+    return [
+        ClassInfo(id=c.id, name=c.name, graspable=c.graspable_part, non_graspable=c.non_graspable_part, part_ids=[2 * c.id, 2 * c.id + 1])
+        for c in CLASSES
+    ]
+
+
+@router.get("/model", dependencies=[Depends(require_key)], responses={401: ERRORS[401], 503: ERRORS[503]}, tags=["model"])
+def model_card(request: Request) -> dict:
+    """The weights card: classes, version, training, metrics, sha256."""
+    return ready_state(request).segmenter.card
+
+
+@router.get("/metrics", response_class=PlainTextResponse, tags=["probes"])
+def metrics(request: Request) -> Response:
+    """Prometheus text format."""
+    return Response(generate_latest(state_of(request).metrics.registry), media_type=CONTENT_TYPE_LATEST)
+
+
+async def _run_gated(state: ServiceState, fn):
+    """Run ``fn`` in a worker thread under the concurrency limit, or refuse when the queue is full."""
+    with state.lock:
+        if state.waiting >= state.settings.max_queue:
+            raise ApiError(
+                503,
+                "overloaded",
+                "too many requests are waiting for the model; retry after the delay",
+                {"Retry-After": str(state.settings.retry_after_s)},
+            )
+        state.waiting += 1
+    state.metrics.queued.inc()
+    try:
+        return await anyio.to_thread.run_sync(fn, limiter=state.limiter)
+    finally:
+        with state.lock:
+            state.waiting -= 1
+        state.metrics.queued.dec()
+
+
+@router.post(
+    "/segment",
+    response_model=SegmentResponse,
+    dependencies=[Depends(require_key)],
+    responses={**ERRORS, 200: {"content": {"application/octet-stream": {}}, "description": "JSON labels, or a PLY with ?format=ply"}},
+    tags=["segmentation"],
+)
+async def segment(
+    request: Request,
+    file: Annotated[UploadFile, File(description="point cloud: PLY, NPY, NPZ or text")],
+    class_id: Annotated[str, Form(description="class id 0..5 or name, e.g. 'mug'")],
+    labels: Annotated[UploadFile | None, File(description="optional ground truth: NPY or text, one 0/1 per point")] = None,
+    format: Annotated[Literal["json", "ply"], Query(description="'ply' returns a coloured binary PLY")] = "json",
+):
+    """Label every received point graspable (1) or not (0)."""
+    state = ready_state(request)
+    try:
+        cls = resolve_class(class_id)
+    except UnknownClassError as exc:
+        raise ApiError(422, "invalid_class", str(exc)) from None
+    data = await file.read()
+    labels_data = await labels.read() if labels is not None else None
+    settings = state.settings
+
+    def work() -> RequestResult:
+        return segment_upload(
+            state.segmenter,
+            cls,
+            data,
+            file.filename,
+            labels_data,
+            labels.filename if labels else None,
+            min_points=settings.min_points,
+            max_points=settings.max_points,
+        )
+
+    start = anyio.current_time()
+    try:
+        result = await _run_gated(state, work)
+    except PointCloudError as exc:
+        raise ApiError.from_reader(exc, "labels" if exc.kind == "invalid_labels" else "file") from None
+    total = 1000 * (anyio.current_time() - start)
+    seg = result.segmentation
+    for stage in ("parse", "mesh", "model", "carry_back"):
+        state.metrics.stages.labels(stage).observe(result.timings_ms[stage] / 1000)
+    if seg.fallback_reason:
+        state.metrics.fallbacks.inc()
+    if format == "ply":
+        return Response(
+            write_ply(result.points, seg.labels),
+            media_type="application/octet-stream",
+            headers={"Content-Disposition": 'attachment; filename="segmented.ply"'},
+        )
+    card = state.segmenter.card
+    return SegmentResponse(
+        class_id=cls.id,
+        class_name=cls.name,
+        num_points=len(seg.labels),
+        labels=seg.labels.tolist(),
+        graspable_probability=[round(float(p), 4) for p in seg.probability],
+        graspable_fraction=float(seg.labels.mean()),
+        iou=IoU(graspable=result.iou.graspable, non_graspable=result.iou.non_graspable, mean=result.iou.mean) if result.iou else None,
+        timings_ms=Timings(parse=result.timings_ms["parse"], mesh=result.timings_ms["mesh"], model=result.timings_ms["model"], total=total),
+        model=ModelRef(name=card["name"], version=card["version"], sha256=card["sha256"]),
+        neighbourhood=seg.neighbourhood,
+        warnings=[seg.fallback_reason] if seg.fallback_reason else [],
+    )

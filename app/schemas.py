@@ -1,0 +1,77 @@
+"""Response schemas: the contract clients are written against (names must not change)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, Field
+
+
+class IoU(BaseModel):
+    graspable: float = Field(description="IoU of the graspable part, 0..1")
+    non_graspable: float = Field(description="IoU of the non-graspable part, 0..1")
+    mean: float = Field(description="mean of the two part IoUs (the paper's per-object IoU)")
+
+
+class Timings(BaseModel):
+    parse: float
+    mesh: float
+    model: float
+    total: float
+
+
+class ModelRef(BaseModel):
+    name: str
+    version: str
+    sha256: str
+
+
+class SegmentResponse(BaseModel):
+    class_id: int
+    class_name: str
+    num_points: int = Field(description="points received")
+    labels: list[int] = Field(description="one 0/1 graspable flag per received point, in the order received")
+    graspable_probability: list[float]
+    graspable_fraction: float
+    iou: IoU | None = Field(description="null unless the upload carries ground truth")
+    timings_ms: Timings
+    model: ModelRef
+    neighbourhood: str = Field(description="'mesh', or 'knn' when the cloud could not be meshed")
+    warnings: list[str] = Field(default_factory=list)
+
+    model_config = {
+        "json_schema_extra": {
+            "examples": [
+                {
+                    "class_id": 4,
+                    "class_name": "mug",
+                    "num_points": 4,
+                    "labels": [0, 0, 1, 1],
+                    "graspable_probability": [0.02, 0.1, 0.97, 0.88],
+                    "graspable_fraction": 0.5,
+                    "iou": {"graspable": 1.0, "non_graspable": 1.0, "mean": 1.0},
+                    "timings_ms": {"parse": 0.4, "mesh": 41.0, "model": 180.0, "total": 230.0},
+                    "model": {"name": "graspseg-enhanced-dgcnn", "version": "1.0.0", "sha256": "…"},
+                    "neighbourhood": "mesh",
+                    "warnings": [],
+                }
+            ]
+        }
+    }
+
+
+class ErrorResponse(BaseModel):
+    error: str = Field(description="stable machine-readable code")
+    detail: str = Field(description="what is wrong and how to fix it")
+
+    model_config = {"json_schema_extra": {"examples": [{"error": "invalid_class", "detail": "unknown class 'cup'; ..."}]}}
+
+
+class Status(BaseModel):
+    status: str
+
+
+class ClassInfo(BaseModel):
+    id: int
+    name: str
+    graspable: str
+    non_graspable: str
+    part_ids: list[int]

@@ -1,0 +1,26 @@
+"""Every setting of the service, from ``GRASPSEG_*`` environment variables (see the README)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from model.weights import DEFAULT_WEIGHTS
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="GRASPSEG_", extra="ignore")
+
+    host: str = Field("127.0.0.1", description="address to bind")
+    port: int = Field(8000, description="port to serve on")
+    weights: Path = Field(DEFAULT_WEIGHTS, description="TorchScript weights; the JSON card must sit beside them")
+    max_upload_bytes: int = Field(64 * 1024 * 1024, description="largest request body, enforced while it streams in")
+    max_points: int = Field(500_000, description="most points one upload may hold")
+    min_points: int = Field(64, description="fewest points one upload may hold")
+    torch_threads: int = Field(2, description="intra-op threads for the network")
+    max_concurrency: int = Field(1, description="inferences run at the same time")
+    max_queue: int = Field(16, description="requests waiting for inference before new ones get 503")
+    retry_after_s: int = Field(1, description="Retry-After sent with 503 when the queue is full")
+    api_key: str | None = Field(None, description="when set, /segment and /model require it")

@@ -1,0 +1,77 @@
+"""The class table: the one place that says which objects exist and what is graspable on each.
+
+Every other module (generator, network head masking, metrics, the HTTP schemas) reads ids,
+names and colours from here so that they can never drift apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+NUM_CLASSES = 6
+NUM_PARTS = 2 * NUM_CLASSES  # graspable / non-graspable per class
+
+GRASPABLE_RGB: tuple[int, int, int] = (220, 30, 30)  # red
+NON_GRASPABLE_RGB: tuple[int, int, int] = (240, 200, 30)  # yellow
+
+
+@dataclass(frozen=True)
+class ObjectClass:
+    """One object class and the part a person holds to carry it."""
+
+    id: int
+    name: str
+    graspable_part: str
+    non_graspable_part: str
+
+
+CLASSES: tuple[ObjectClass, ...] = (
+    ObjectClass(0, "bottle", "cap (closure)", "body, shoulder and neck"),
+    ObjectClass(1, "eyeglasses", "temples (the two arms)", "front: rims, lenses and bridge"),
+    ObjectClass(2, "headphones", "headband", "ear cups, pads and yokes"),
+    ObjectClass(3, "knife", "handle", "blade, including bolster or guard"),
+    ObjectClass(4, "mug", "handle", "body"),
+    ObjectClass(5, "scissors", "ring handles (finger loops)", "blades and pivot"),
+)
+
+_BY_NAME = {c.name: c for c in CLASSES}
+
+
+class UnknownClassError(ValueError):
+    """Raised for a class id or name that is not in the table."""
+
+
+def resolve_class(value: int | str) -> ObjectClass:
+    """Accept an id (0..5, as int or digit string) or a case-insensitive name.
+
+    Clients send whichever they have at hand (curl users type names, planners send ids), so
+    both forms are resolved here once.
+    """
+    if isinstance(value, bool):
+        raise UnknownClassError(f"class {value!r} is not a class id or name")
+    if isinstance(value, int):
+        if 0 <= value < NUM_CLASSES:
+            return CLASSES[value]
+        raise UnknownClassError(f"class id {value} is out of range; use 0..{NUM_CLASSES - 1} or one of {class_names()}")
+    text = str(value).strip().lower()
+    if text.lstrip("-").isdigit() and len(text) < 12:
+        return resolve_class(int(text))
+    if text in _BY_NAME:
+        return _BY_NAME[text]
+    shown = text if len(text) <= 40 else text[:40] + "..."
+    raise UnknownClassError(f"unknown class {shown!r}; use an id 0..{NUM_CLASSES - 1} or one of {class_names()}")
+
+
+def class_names() -> list[str]:
+    """Names in id order."""
+    return [c.name for c in CLASSES]
+
+
+def part_id(class_id: int, graspable: int) -> int:
+    """The 12-way part id: 2 * class_id + graspable flag."""
+    return 2 * class_id + graspable
+
+
+def label_rgb(graspable: int) -> tuple[int, int, int]:
+    """Display colour for a graspable flag, shared by the preview, PLY output and reports."""
+    return GRASPABLE_RGB if graspable else NON_GRASPABLE_RGB

@@ -1,0 +1,1 @@
+"""Synthetic household objects with grasp labels, the data set files, and augmentation."""

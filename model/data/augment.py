@@ -1,0 +1,93 @@
+"""Augmentations for training and the deterministic perturbed test variants.
+
+Training and evaluation call the same functions, so "noise 0.01" means the same thing in the
+training config, the robustness table and the report.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull
+from scipy.spatial.transform import Rotation
+
+
+def jitter(points: np.ndarray, rng: np.random.Generator, sigma: float = 0.01, clip: float = 0.05) -> np.ndarray:
+    """Gaussian noise per coordinate, clipped so a rare draw cannot tear the shape apart."""
+    noise = np.clip(rng.normal(0.0, sigma, points.shape), -clip, clip)
+    return (points + noise).astype(np.float32)
+
+
+def random_rotation(rng: np.random.Generator, mode: str = "so3") -> np.ndarray:
+    """A 3x3 rotation: ``"up"`` about the z axis only, ``"so3"`` uniform over all rotations."""
+    if mode == "up":
+        a = rng.uniform(0.0, 2.0 * np.pi)
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    if mode == "so3":
+        return Rotation.random(random_state=rng).as_matrix()
+    raise ValueError(f"unknown rotation mode {mode!r}; use 'up' or 'so3'")
+
+
+def rotate(points: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    return (points @ rotation.T).astype(np.float32)
+
+
+def translate_scale(
+    points: np.ndarray, rng: np.random.Generator, shift: float = 0.1, scale_range: tuple[float, float] = (0.8, 1.2)
+) -> np.ndarray:
+    """Anisotropic scale and a shift, as in the DGCNN reference training recipe."""
+    scale = rng.uniform(*scale_range, size=3)
+    offset = rng.uniform(-shift, shift, size=3)
+    return (points * scale + offset).astype(np.float32)
+
+
+def augment(points: np.ndarray, rng: np.random.Generator, config: dict) -> np.ndarray:
+    """The training augmentation named by a config block (see ``configs/``)."""
+    out = points
+    if config.get("rotation"):
+        out = rotate(out, random_rotation(rng, config["rotation"]))
+    if config.get("scale_translate", True):
+        out = translate_scale(out, rng, config.get("shift", 0.1), tuple(config.get("scale_range", (0.8, 1.2))))
+    if config.get("jitter", 0.0) > 0:
+        out = jitter(out, rng, config["jitter"])
+    return out
+
+
+def density_weights(points: np.ndarray, rng: np.random.Generator, floor: float = 0.08) -> np.ndarray:
+    """A smooth random keep-probability field in [floor, 1] made of a few Gaussian bumps.
+
+    With floor 0.08 the sparsest regions keep under a fifth of their points relative to the
+    densest, the uneven-density case the mesh neighbourhoods are meant to survive.
+    """
+    centres = points[rng.choice(len(points), size=3, replace=False)]
+    width = 0.35
+    field = np.zeros(len(points))
+    for c in centres:
+        field += np.exp(-np.sum((points - c) ** 2, axis=1) / (2 * width**2))
+    field = (field - field.min()) / (np.ptp(field) + 1e-12)
+    return floor + (1.0 - floor) * field
+
+
+def thin_by_density(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``count`` points drawn without replacement with the density field as weights."""
+    weights = density_weights(points, rng)
+    return np.sort(rng.choice(len(points), size=count, replace=False, p=weights / weights.sum()))
+
+
+def visible_from(points: np.ndarray, camera: np.ndarray, radius_factor: float = 100.0) -> np.ndarray:
+    """Hidden-point removal (Katz, Tal and Basri 2007): indices of points seen from ``camera``.
+
+    A single depth camera sees one side of an object; this makes that scan from a full sample.
+    """
+    rel = points - camera
+    norms = np.linalg.norm(rel, axis=1, keepdims=True)
+    radius = norms.max() * radius_factor
+    flipped = rel + 2.0 * (radius - norms) * rel / np.maximum(norms, 1e-12)
+    hull = ConvexHull(np.vstack([flipped, np.zeros((1, 3))]))
+    visible = hull.vertices[hull.vertices < len(points)]
+    return np.sort(visible)
+
+
+def random_camera(rng: np.random.Generator, distance: float = 3.0) -> np.ndarray:
+    direction = rng.normal(size=3)
+    return distance * direction / np.linalg.norm(direction)

@@ -1,0 +1,192 @@
+"""The data set files: build them from a seed, write them as npz, read them back.
+
+Shapes are addressed by (class, index) -> seed, so any single shape, and every perturbed
+variant of it, can be rebuilt from its recorded seed without the files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from model.classes import CLASSES, NUM_CLASSES
+from model.data import augment
+from model.data.generate import POINTS_PER_SHAPE, build_parts, combine, sample_shape
+from model.geometry.normalize import normalize_points
+
+SPLITS = ("train", "val", "test")
+SPLIT_FRACTIONS = (0.70, 0.15, 0.15)
+VARIANTS = ("noise_0.01", "noise_0.02", "uneven_density", "partial_view", "so3")
+DENSE_SAMPLES = 8192
+
+
+@dataclass
+class Split:
+    """Arrays of one split, shape-major."""
+
+    points: np.ndarray  # (S, N, 3) float32
+    labels: np.ndarray  # (S, N) uint8 graspable flags
+    class_ids: np.ndarray  # (S,) uint8
+    seeds: np.ndarray  # (S,) int64
+    scales: np.ndarray  # (S,) float32
+    params: list[dict]
+
+    def __len__(self) -> int:
+        return len(self.class_ids)
+
+
+def shape_seed(dataset_seed: int, class_id: int, index: int) -> int:
+    return dataset_seed * 1_000_003 + class_id * 10_007 + index
+
+
+def split_assignment(dataset_seed: int, per_class: int) -> dict[str, list[tuple[int, int]]]:
+    """(class, index) pairs per split: 70/15/15 within each class, so every split is balanced."""
+    rng = np.random.default_rng(dataset_seed)
+    out: dict[str, list[tuple[int, int]]] = {s: [] for s in SPLITS}
+    n_train = round(per_class * SPLIT_FRACTIONS[0])
+    n_val = round(per_class * SPLIT_FRACTIONS[1])
+    if n_val < 1 or per_class - n_train - n_val < 1:
+        raise ValueError(f"per_class={per_class} leaves the validation or test split empty; use at least 7")
+    for cls in range(NUM_CLASSES):
+        order = rng.permutation(per_class)
+        out["train"] += [(cls, int(i)) for i in order[:n_train]]
+        out["val"] += [(cls, int(i)) for i in order[n_train : n_train + n_val]]
+        out["test"] += [(cls, int(i)) for i in order[n_train + n_val :]]
+    return out
+
+
+def _pack(shapes: list, seeds: list[int]) -> Split:
+    return Split(
+        points=np.stack([s.points for s in shapes]).astype(np.float32),
+        labels=np.stack([s.labels for s in shapes]).astype(np.uint8),
+        class_ids=np.array([s.class_id for s in shapes], dtype=np.uint8),
+        seeds=np.array(seeds, dtype=np.int64),
+        scales=np.array([s.scale for s in shapes], dtype=np.float32),
+        params=[s.params for s in shapes],
+    )
+
+
+def save_split(split: Split, path: Path) -> None:
+    """Compressed npz; params go in as one JSON string so no pickling is ever needed to load."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        path,
+        points=split.points,
+        labels=split.labels,
+        class_ids=split.class_ids,
+        seeds=split.seeds,
+        scales=split.scales,
+        params=np.array(json.dumps(split.params, sort_keys=True)),
+    )
+
+
+def load_split(path: Path) -> Split:
+    with np.load(path, allow_pickle=False) as z:
+        return Split(
+            points=z["points"],
+            labels=z["labels"],
+            class_ids=z["class_ids"],
+            seeds=z["seeds"],
+            scales=z["scales"],
+            params=json.loads(str(z["params"])),
+        )
+
+
+def make_variant(name: str, split: Split, seed: int = 1234) -> Split:
+    """A deterministic perturbed copy of a split (the robustness test sets).
+
+    Noise and pose act on the stored points; uneven density and partial view need more surface
+    than 2,048 points give, so they resample each shape's mesh, rebuilt from its seed.
+    """
+    rng = np.random.default_rng(seed + VARIANTS.index(name))
+    points, labels = [], []
+    for i in range(len(split)):
+        pts, lab = split.points[i], split.labels[i]
+        if name.startswith("noise_"):
+            pts = augment.jitter(pts, rng, sigma=float(name.split("_")[1]), clip=1.0)
+        elif name == "so3":
+            pts = augment.rotate(pts, augment.random_rotation(rng, "so3"))
+        else:
+            dense, dense_lab = _dense_sample(int(split.class_ids[i]), int(split.seeds[i]))
+            if name == "uneven_density":
+                keep = augment.thin_by_density(dense, POINTS_PER_SHAPE, rng)
+            elif name == "partial_view":
+                visible = augment.visible_from(dense, augment.random_camera(rng))
+                keep = rng.choice(visible, POINTS_PER_SHAPE, replace=len(visible) < POINTS_PER_SHAPE)
+            else:
+                raise ValueError(f"unknown variant {name!r}; choose from {VARIANTS}")
+            pts, _, _ = normalize_points(dense[keep])
+            lab = dense_lab[keep]
+        points.append(pts)
+        labels.append(lab)
+    return Split(
+        points=np.stack(points).astype(np.float32),
+        labels=np.stack(labels).astype(np.uint8),
+        class_ids=split.class_ids.copy(),
+        seeds=split.seeds.copy(),
+        scales=split.scales.copy(),
+        params=split.params,
+    )
+
+
+def _dense_sample(class_id: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+
+    mesh, face_labels = combine(build_parts(class_id, seed)[0])
+    pts, faces = trimesh.sample.sample_surface(mesh, DENSE_SAMPLES, seed=seed + 1)
+    return pts, face_labels[faces]
+
+
+def build_dataset(out_dir: Path, seed: int = 0, per_class: int = 200, variants: bool = True) -> dict:
+    """Write train/val/test (and the test variants) and return a summary for the closing note."""
+    started = time.perf_counter()
+    assignment = split_assignment(seed, per_class)
+    summary: dict = {"seed": seed, "per_class": per_class, "splits": {}}
+    for split_name in SPLITS:
+        pairs = assignment[split_name]
+        seeds = [shape_seed(seed, c, i) for c, i in pairs]
+        shapes = [sample_shape(c, s) for (c, _), s in tqdm(list(zip(pairs, seeds)), desc=split_name, unit="shape")]
+        split = _pack(shapes, seeds)
+        save_split(split, out_dir / f"{split_name}.npz")
+        summary["splits"][split_name] = len(split)
+        if split_name == "test" and variants:
+            for name in tqdm(VARIANTS, desc="test variants", unit="variant"):
+                save_split(make_variant(name, split), out_dir / f"test_{name}.npz")
+    summary["seconds"] = round(time.perf_counter() - started, 1)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def graspable_share_table(split: Split) -> list[tuple[str, float, float, float]]:
+    """(class, mean, min, max) share of graspable points per shape, for the README."""
+    shares = split.labels.mean(axis=1)
+    rows = []
+    for cls in CLASSES:
+        s = shares[split.class_ids == cls.id]
+        rows.append((cls.name, float(s.mean()), float(s.min()), float(s.max())))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Generate the synthetic grasp data set.")
+    parser.add_argument("--out", type=Path, default=Path("data"))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--per-class", type=int, default=200)
+    parser.add_argument("--no-variants", action="store_true", help="skip the perturbed test copies")
+    args = parser.parse_args(argv)
+    summary = build_dataset(args.out, args.seed, args.per_class, variants=not args.no_variants)
+    print(json.dumps(summary))
+    train = load_split(args.out / "train.npz")
+    print("| class | mean graspable share | min | max |\n|---|---|---|---|")
+    for name, mean, lo, hi in graspable_share_table(train):
+        print(f"| {name} | {mean:.3f} | {lo:.3f} | {hi:.3f} |")
+
+
+if __name__ == "__main__":
+    main()

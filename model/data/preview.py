@@ -1,0 +1,73 @@
+"""Render a PNG grid of generated objects per class, coloured by label, for a person to check."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from model.classes import CLASSES, label_rgb  # noqa: E402
+
+
+def label_colours(labels: np.ndarray) -> np.ndarray:
+    """RGB in 0..1 per point from the class table's colours."""
+    table = np.array([label_rgb(0), label_rgb(1)], dtype=np.float32) / 255.0
+    return table[np.asarray(labels, dtype=np.int64)]
+
+
+def draw_cloud(ax, points: np.ndarray, labels: np.ndarray, title: str = "", view=(20, -60)) -> None:
+    """One 3-D scatter with equal axes; shared by the preview and the reports."""
+    ax.scatter(points[:, 0], points[:, 1], points[:, 2], c=label_colours(labels), s=1.5, depthshade=False)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    mid, half = (lo + hi) / 2, (hi - lo).max() / 2
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.view_init(*view)
+    ax.set_axis_off()
+    if title:
+        ax.set_title(title, fontsize=8)
+
+
+def render_grid(clouds: list[list[tuple[np.ndarray, np.ndarray, str]]], out: Path, row_names: list[str]) -> None:
+    """Rows of (points, labels, title) triples to one PNG."""
+    rows, cols = len(clouds), max(len(r) for r in clouds)
+    fig = plt.figure(figsize=(2.2 * cols, 2.2 * rows))
+    for r, row in enumerate(clouds):
+        for c, (pts, lab, title) in enumerate(row):
+            ax = fig.add_subplot(rows, cols, r * cols + c + 1, projection="3d")
+            draw_cloud(ax, pts, lab, title)
+        fig.text(0.005, 1 - (r + 0.5) / rows, row_names[r], rotation=90, va="center", fontsize=10)
+    fig.suptitle("graspable = red, not graspable = yellow", fontsize=10)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Preview generated objects as a PNG grid.")
+    parser.add_argument("--out", type=Path, default=Path("docs/preview.png"))
+    parser.add_argument("--per-class", type=int, default=6)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    from model.data.generate import sample_shape
+
+    rows = []
+    for cls in CLASSES:
+        row = []
+        for i in range(args.per_class):
+            shape = sample_shape(cls.id, args.seed * 100_000 + cls.id * 1000 + i)
+            row.append((shape.points, shape.labels, f"{cls.name} {i}"))
+        rows.append(row)
+    render_grid(rows, args.out, [c.name for c in CLASSES])
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

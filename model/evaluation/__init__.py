@@ -1,0 +1,1 @@
+"""Evaluation of a network on data set splits and their perturbed variants."""

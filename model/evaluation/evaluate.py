@@ -1,0 +1,73 @@
+"""The evaluation command: the paper's Table 1 layout for the test split and its variants.
+
+graspseg-evaluate [--weights weights/graspseg_dgcnn.pt] [--data data]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from model.classes import class_names
+from model.data.dataset import VARIANTS, load_split
+from model.evaluation.predict import Network, predict_graspable, score
+from model.metrics import SegmentationScores
+from model.training.data import cached_subsets
+
+EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
+
+
+def evaluate_sets(
+    network: Network, k: int, method: str, data_dir: Path, sets: tuple[str, ...] = EVAL_SETS
+) -> dict[str, SegmentationScores]:
+    """Scores of one network on each named split file that exists under ``data_dir``."""
+    out = {}
+    for name in sets:
+        path = data_dir / f"{name}.npz"
+        if not path.exists():
+            continue
+        split = load_split(path)
+        cache = cached_subsets(split, name, split.points.shape[1], 1, k, method, data_dir / "cache")
+        probs = predict_graspable(network, split.points, split.class_ids, cache.neighbours[:, 0])
+        out[name] = score(probs, split.labels, split.class_ids)
+    return out
+
+
+def table(results: dict[str, SegmentationScores]) -> str:
+    """Markdown: one row per evaluation set, gmIoU then each class's mIoU (percent)."""
+    names = class_names()
+    lines = ["| test set | gmIoU | " + " | ".join(names) + " |", "|---" * (len(names) + 2) + "|"]
+    for set_name, s in results.items():
+        cells = " | ".join(f"{s.per_class.get(n, float('nan')):.2f}" for n in names)
+        lines.append(f"| {set_name} | {s.gmiou:.2f} | {cells} |")
+    return "\n".join(lines)
+
+
+def as_metrics(results: dict[str, SegmentationScores]) -> dict:
+    """JSON-ready metrics for the weights card."""
+    return {
+        name: {"gmiou": round(s.gmiou, 2), "class_miou": {k: round(v, 2) for k, v in s.per_class.items()}} for name, s in results.items()
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    from model.weights import DEFAULT_WEIGHTS, load_torchscript
+
+    parser = argparse.ArgumentParser(description="Evaluate exported weights on the test split and its variants.")
+    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
+    parser.add_argument("--data", type=Path, default=Path("data"))
+    parser.add_argument("--json", action="store_true", help="print metrics as JSON as well")
+    args = parser.parse_args(argv)
+    if not (args.data / "test.npz").exists():
+        raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
+    network, card = load_torchscript(args.weights)
+    results = evaluate_sets(network, int(card["k"]), card["neighbourhood"]["method"], args.data)
+    print(f"weights {args.weights} sha256 {card['sha256']}")
+    print(table(results))
+    if args.json:
+        print(json.dumps(as_metrics(results)))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""Export a checkpoint to TorchScript (served) and torch.export (.pt2), with its card.
+
+    graspseg-export runs/partseg_dgcnn_mesh_weighted/best.pt --out weights/graspseg_dgcnn.pt
+
+TorchScript is what the service loads today; torch 2.13 marks it deprecated, so the same
+network is also exported with ``torch.export``, the format that replaces it, and both are
+checked against the eager network before the card is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+from pathlib import Path
+
+import torch
+
+from model.classes import CLASSES
+from model.geometry.neighbourhood import MAX_RINGS, SPACING_NEIGHBOURS
+from model.network.dgcnn import DGCNNPartSeg
+from model.weights import card_path, sha256_of
+
+MODEL_NAME = "graspseg-enhanced-dgcnn"
+EXPORT_TOLERANCE = 1e-5
+
+
+def example_inputs(points: int, k: int, seed: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    pts = torch.randn(1, 3, points, generator=g)
+    pts = pts / pts.norm(dim=1, keepdim=True).amax()
+    return pts, torch.tensor([4]), torch.randint(0, points, (1, points, k), generator=g)
+
+
+def script_module(model: torch.nn.Module) -> torch.jit.ScriptModule:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return torch.jit.script(model.eval())
+
+
+def export_program(model: torch.nn.Module, points: int, k: int):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return torch.export.export(model.eval(), example_inputs(points, k))
+
+
+def max_difference(a: torch.nn.Module, b, inputs) -> float:
+    with torch.inference_mode():
+        return float((a(*inputs) - b(*inputs)).abs().max())
+
+
+def export(model: DGCNNPartSeg, out: Path, card_fields: dict, points: int = 2048, version: str = "1.0.0") -> dict:
+    """Write ``out`` (TorchScript), ``out.pt2`` and the card; return the card."""
+    model.eval()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scripted = script_module(model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scripted.save(str(out))
+    program = export_program(model, points, model.k)
+    pt2 = out.with_suffix(".pt2")
+    torch.export.save(program, str(pt2))
+    inputs = example_inputs(points, model.k, seed=1)
+    diff_ts = max_difference(model, scripted, inputs)
+    diff_pt2 = max_difference(model, program.module(), inputs)
+    if max(diff_ts, diff_pt2) > EXPORT_TOLERANCE:
+        raise RuntimeError(f"exported outputs differ from eager: TorchScript {diff_ts}, torch.export {diff_pt2}")
+    card = {
+        "name": MODEL_NAME,
+        "version": version,
+        "file": out.name,
+        "classes": [{"id": c.id, "name": c.name, "graspable": c.graspable_part} for c in CLASSES],
+        "points": points,
+        "k": model.k,
+        "inputs": {
+            "points": "(B, 3, N) float32, centred and scaled into the unit sphere",
+            "class_ids": "(B,) int64",
+            "transform_neighbours": "(B, N, k) int64 indices from model.geometry.neighbourhood",
+        },
+        "outputs": "(B, 12, N) part scores; compare only 2c (non-graspable) and 2c+1 (graspable)",
+        "torch_version": torch.__version__,
+        "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "export_check": {"torchscript_max_abs_diff": diff_ts, "torch_export_max_abs_diff": diff_pt2},
+        "pt2_file": pt2.name,
+        "pt2_sha256": sha256_of(pt2),
+        **card_fields,
+        "sha256": sha256_of(out),
+    }
+    card_path(out).write_text(json.dumps(card, indent=2) + "\n")
+    return card
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Export a training checkpoint to weights/ with its card.")
+    parser.add_argument("checkpoint", type=Path)
+    parser.add_argument("--out", type=Path, default=Path("weights/graspseg_dgcnn.pt"))
+    parser.add_argument("--data", type=Path, default=Path("data"), help="data set to evaluate for the card's metrics")
+    parser.add_argument("--version", default="1.0.0")
+    args = parser.parse_args(argv)
+    state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
+    config = state["config"]
+    model = DGCNNPartSeg(k=config["k"], dropout=config.get("dropout", 0.5))
+    model.load_state_dict(state["model"])
+    model.eval()
+    fields = {
+        "neighbourhood": {
+            "method": config["neighbourhood"],
+            "alpha": 2.0,
+            "spacing_neighbours": SPACING_NEIGHBOURS,
+            "max_rings": MAX_RINGS,
+        },
+        "loss": {"weighted": config["weighted_loss"], "class_weights_non_graspable_graspable": state["loss_weights"]},
+        "training": {
+            "config": config,
+            "epochs": state["epoch"] + 1,
+            "wall_time_s": round(state["elapsed"]),
+            "best_val_gmiou": round(state["best"], 2),
+            "checkpoint": str(args.checkpoint),
+        },
+        "dataset_seed": config["dataset_seed"],
+    }
+    if (args.data / "test.npz").exists():
+        from model.evaluation.evaluate import as_metrics, evaluate_sets, table
+
+        results = evaluate_sets(model, config["k"], config["neighbourhood"], args.data)
+        fields["metrics"] = {"test_sets": as_metrics(results), "command": f"graspseg-evaluate --weights {args.out}"}
+        print(table(results))
+    card = export(model, args.out, fields, version=args.version)
+    print(f"wrote {args.out} sha256 {card['sha256']} and {card_path(args.out)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Geometry shared by training and serving: normalisation, resampling, neighbourhoods."""

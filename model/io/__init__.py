@@ -1,0 +1,1 @@
+"""Reading and writing point clouds: the one reader every caller uses."""

@@ -1,0 +1,1 @@
+"""The enhanced DGCNN part-segmentation network (pure tensor code, scriptable)."""

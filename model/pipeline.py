@@ -1,0 +1,65 @@
+"""One segmentation request end to end, minus HTTP: bytes in, labels, IoU and timings out.
+
+The service calls this in a worker thread; the benchmark and the smoke tests call it directly,
+so what is measured is what is served.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from model.classes import ObjectClass
+from model.inference import Segmentation, Segmenter
+from model.io.errors import PointCloudError
+from model.io.labels import graspable_flags
+from model.io.pointcloud import read_labels, read_point_cloud
+from model.metrics import ObjectIoU, object_iou
+
+
+@dataclass
+class RequestResult:
+    points: np.ndarray
+    segmentation: Segmentation
+    iou: ObjectIoU | None
+    timings_ms: dict[str, float]
+
+
+def segment_upload(
+    segmenter: Segmenter,
+    cls: ObjectClass,
+    data: bytes,
+    filename: str | None,
+    labels_data: bytes | None = None,
+    labels_filename: str | None = None,
+    min_points: int = 64,
+    max_points: int = 500_000,
+) -> RequestResult:
+    """Parse, validate, segment and score one upload; every bad input is a ``PointCloudError``."""
+    t0 = time.perf_counter()
+    cloud = read_point_cloud(data, filename, max_points=max_points)
+    n = len(cloud.points)
+    if n < min_points:
+        raise PointCloudError("invalid_points", f"the cloud has {n} points; send at least {min_points}")
+    truth = cloud.labels
+    if labels_data is not None:
+        truth = read_labels(labels_data, labels_filename, max_points=max_points)
+    if truth is not None:
+        if len(truth) != n:
+            raise PointCloudError("invalid_labels", f"got {len(truth)} labels for {n} points: send one label per point")
+        truth = graspable_flags(truth, cls.id)
+    t1 = time.perf_counter()
+    seg = segmenter.segment(cloud.points, cls.id)
+    t2 = time.perf_counter()
+    iou = object_iou(seg.labels, truth) if truth is not None else None
+    timings = {
+        "parse": 1000 * (t1 - t0),
+        "mesh": seg.timings_ms["mesh"],
+        "model": seg.timings_ms["model"],
+        "resample": seg.timings_ms["resample"],
+        "carry_back": seg.timings_ms["carry_back"],
+        "segment": 1000 * (t2 - t1),
+    }
+    return RequestResult(points=cloud.points, segmentation=seg, iou=iou, timings_ms=timings)

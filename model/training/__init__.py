@@ -1,0 +1,1 @@
+"""Training: loss, data loading with cached neighbourhoods, the training command."""

@@ -1,0 +1,100 @@
+"""Batches for training and evaluation, with transform-block neighbourhoods computed once.
+
+Mesh neighbourhoods cost tens of milliseconds per shape on the CPU, more than a training step
+can spare, and rigid augmentation does not change them, so they are computed once per
+(shape, point subset) and cached under ``data/cache/``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from model.data.augment import augment
+from model.data.dataset import Split
+from model.geometry.neighbourhood import neighbourhood
+
+
+def _one(args: tuple[np.ndarray, int, str]) -> np.ndarray:
+    points, k, method = args
+    return neighbourhood(points, k, method).indices.astype(np.int16)
+
+
+def compute_neighbourhoods(points: np.ndarray, k: int, method: str, workers: int = 2, desc: str = "neighbours") -> np.ndarray:
+    """(S, N, 3) -> (S, N, k) int16 neighbour indices, in parallel over shapes."""
+    jobs = [(p, k, method) for p in points]
+    if workers <= 1:
+        return np.stack([_one(j) for j in tqdm(jobs, desc=desc, unit="shape")])
+    with Pool(workers) as pool:
+        return np.stack(list(tqdm(pool.imap(_one, jobs, chunksize=8), total=len(jobs), desc=desc, unit="shape")))
+
+
+@dataclass
+class CachedSubsets:
+    """Point subsets of every shape and their neighbourhoods: (S, V, P) and (S, V, P, k)."""
+
+    subsets: np.ndarray
+    neighbours: np.ndarray
+
+
+def cached_subsets(
+    split: Split, name: str, points: int, variants: int, k: int, method: str, cache_dir: Path, seed: int = 0
+) -> CachedSubsets:
+    """``variants`` random subsets of ``points`` points per shape (all points if equal)."""
+    n_all = split.points.shape[1]
+    if points >= n_all:
+        variants = 1
+    path = cache_dir / f"{name}_{method}_p{points}_v{variants}_k{k}_s{seed}.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return CachedSubsets(z["subsets"], z["neighbours"])
+    rng = np.random.default_rng(seed)
+    if points >= n_all:
+        subsets = np.broadcast_to(np.arange(n_all), (len(split), 1, n_all)).copy()
+    else:
+        subsets = np.stack(
+            [np.stack([np.sort(rng.choice(n_all, points, replace=False)) for _ in range(variants)]) for _ in range(len(split))]
+        )
+    flat = subsets.reshape(-1, subsets.shape[-1])
+    shape_index = np.repeat(np.arange(len(split)), subsets.shape[1])
+    clouds = split.points[shape_index[:, None], flat]
+    neighbours = compute_neighbourhoods(clouds, k, method, desc=f"{name} {method} {points}")
+    neighbours = neighbours.reshape(len(split), subsets.shape[1], points, k)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    np.savez(path, subsets=subsets.astype(np.int16), neighbours=neighbours)
+    return CachedSubsets(subsets.astype(np.int16), neighbours)
+
+
+def batches(
+    split: Split,
+    cache: CachedSubsets,
+    batch_size: int,
+    rng: np.random.Generator,
+    augmentation: dict | None,
+    shuffle: bool = True,
+):
+    """Yield (points (B,3,P), class ids (B,), neighbours (B,P,k), labels (B,P)) tensors."""
+    order = rng.permutation(len(split)) if shuffle else np.arange(len(split))
+    for start in range(0, len(order), batch_size):
+        chosen = order[start : start + batch_size]
+        pts, nbr, lab = [], [], []
+        for s in chosen:
+            v = int(rng.integers(cache.subsets.shape[1])) if shuffle else 0
+            subset = cache.subsets[s, v].astype(np.int64)
+            p = split.points[s, subset]
+            if augmentation:
+                p = augment(p, rng, augmentation)
+            pts.append(p)
+            nbr.append(cache.neighbours[s, v].astype(np.int64))
+            lab.append(split.labels[s, subset])
+        yield (
+            torch.from_numpy(np.stack(pts)).float().transpose(1, 2).contiguous(),
+            torch.from_numpy(split.class_ids[chosen].astype(np.int64)),
+            torch.from_numpy(np.stack(nbr)),
+            torch.from_numpy(np.stack(lab).astype(np.int64)),
+        )

@@ -1,0 +1,192 @@
+"""The training command: config file in, checkpoints, CSV log and learning curves out.
+
+    graspseg-train configs/partseg_dgcnn_mesh_weighted.toml [--resume] [--out runs]
+
+Budget is planned in phases (points, epochs, batch) so most epochs run at fewer points and
+the last ones fine-tune at the served 2,048; the learning-rate schedule spans all phases.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from model.classes import class_names
+from model.data.dataset import load_split
+from model.evaluation.predict import predict_graspable, score
+from model.network.dgcnn import DGCNNPartSeg, class_part_scores
+from model.training.data import batches, cached_subsets
+from model.training.loss import class_loss_weights, weighted_part_loss
+
+
+def load_config(path: Path) -> dict:
+    with open(path, "rb") as f:
+        config = tomllib.load(f)
+    config["config_file"] = str(path)
+    return config
+
+
+def lr_at(config: dict, epoch: float, total: int) -> float:
+    if config.get("schedule", "cosine") != "cosine":
+        return config["lr"]
+    return config["min_lr"] + 0.5 * (config["lr"] - config["min_lr"]) * (1 + math.cos(math.pi * epoch / total))
+
+
+def phase_of(config: dict, epoch: int) -> dict:
+    """The phase an epoch (0-based) belongs to."""
+    start = 0
+    for phase in config["phases"]:
+        if epoch < start + phase["epochs"]:
+            return phase
+        start += phase["epochs"]
+    return config["phases"][-1]
+
+
+def plot_curves(log_path: Path, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(log_path) as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return
+    epochs = [int(r["epoch"]) for r in rows]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    a.plot(epochs, [float(r["train_loss"]) for r in rows], marker="o")
+    a.set_xlabel("epoch")
+    a.set_ylabel("training loss")
+    a.set_title("training loss")
+    b.plot(epochs, [float(r["val_gmiou"]) for r in rows], marker="o", label="gmIoU")
+    for name in class_names():
+        b.plot(epochs, [float(r[f"val_{name}"]) for r in rows], alpha=0.5, label=name)
+    b.set_xlabel("epoch")
+    b.set_ylabel("validation IoU (%)")
+    b.set_title("validation mIoU")
+    b.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+
+
+def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, max_steps: int | None = None) -> Path:
+    """Train per ``config``; returns the run folder holding best.pt, last.pt, log.csv, curves.png."""
+    torch.set_num_threads(int(config.get("threads", 2)))
+    torch.manual_seed(config["seed"])
+    run = out_root / config["name"]
+    run.mkdir(parents=True, exist_ok=True)
+    cache_dir = data_dir / "cache"
+    train_split = load_split(data_dir / "train.npz")
+    val_split = load_split(data_dir / "val.npz")
+    k, method = config["k"], config["neighbourhood"]
+    weights_np = class_loss_weights(train_split.labels, train_split.class_ids)
+    weights = torch.tensor(weights_np, dtype=torch.float32) if config["weighted_loss"] else None
+    total_epochs = sum(p["epochs"] for p in config["phases"])
+
+    model = DGCNNPartSeg(k=k, dropout=config.get("dropout", 0.5))
+    optimizer = torch.optim.Adam(model.parameters(), lr=config["lr"], weight_decay=config.get("weight_decay", 0.0))
+    start_epoch, best, elapsed = 0, -1.0, 0.0
+    rng = np.random.default_rng(config["seed"])
+    log_path = run / "log.csv"
+    if resume and (run / "last.pt").exists():
+        state = torch.load(run / "last.pt", weights_only=False)
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        start_epoch, best, elapsed = state["epoch"] + 1, state["best"], state["elapsed"]
+        rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        print(f"resumed from epoch {state['epoch']} (best val gmIoU {best:.2f})")
+    elif log_path.exists():
+        log_path.unlink()
+
+    val_cache = cached_subsets(val_split, "val", val_split.points.shape[1], 1, k, method, cache_dir)
+    fields = ["epoch", "points", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], "seconds"]
+    for epoch in range(start_epoch, total_epochs):
+        phase = phase_of(config, epoch)
+        cache = cached_subsets(train_split, "train", phase["points"], phase["subsets"], k, method, cache_dir, seed=config["seed"])
+        model.train()
+        started = time.perf_counter()
+        steps = math.ceil(len(train_split) / phase["batch"])
+        losses, correct, seen = [], 0, 0
+        bar = tqdm(
+            batches(train_split, cache, phase["batch"], rng, config["augmentation"]), total=steps, desc=f"epoch {epoch + 1}/{total_epochs}"
+        )
+        for step, (pts, cls, nbr, lab) in enumerate(bar):
+            if max_steps is not None and step >= max_steps:
+                break
+            for group in optimizer.param_groups:
+                group["lr"] = lr_at(config, epoch + step / steps, total_epochs)
+            part_scores = class_part_scores(model(pts, cls, nbr), cls)
+            loss = weighted_part_loss(part_scores, lab, cls, weights)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            losses.append(float(loss))
+            correct += int((part_scores.argmax(1) == lab).sum())
+            seen += lab.numel()
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}", acc=f"{correct / seen:.3f}")
+        model.eval()
+        probs = predict_graspable(model, val_split.points, val_split.class_ids, val_cache.neighbours[:, 0])
+        scores = score(probs, val_split.labels, val_split.class_ids)
+        elapsed += time.perf_counter() - started
+        row = {
+            "epoch": epoch + 1,
+            "points": phase["points"],
+            "lr": f"{optimizer.param_groups[0]['lr']:.6f}",
+            "train_loss": f"{np.mean(losses):.5f}",
+            "train_acc": f"{correct / max(seen, 1):.4f}",
+            "val_gmiou": f"{scores.gmiou:.2f}",
+            **{f"val_{n}": f"{v:.2f}" for n, v in scores.per_class.items()},
+            "seconds": f"{elapsed:.0f}",
+        }
+        new_file = not log_path.exists()
+        with open(log_path, "a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=fields)
+            if new_file:
+                writer.writeheader()
+            writer.writerow(row)
+        print(json.dumps(row))
+        state = {
+            "model": model.state_dict(),
+            "optimizer": optimizer.state_dict(),
+            "epoch": epoch,
+            "best": best,
+            "elapsed": elapsed,
+            "rng": rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "config": config,
+            "loss_weights": weights_np.tolist(),
+        }
+        if scores.gmiou > best:
+            best = scores.gmiou
+            state["best"] = best
+            torch.save(state, run / "best.pt")
+        torch.save(state, run / "last.pt")
+        plot_curves(log_path, run / "curves.png")
+    return run
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Train the DGCNN part-segmentation network.")
+    parser.add_argument("config", type=Path)
+    parser.add_argument("--out", type=Path, default=Path("runs"))
+    parser.add_argument("--data", type=Path, default=Path("data"))
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--max-steps", type=int, default=None, help="cap steps per epoch (smoke runs)")
+    args = parser.parse_args(argv)
+    run = train(load_config(args.config), args.out, args.data, args.resume, args.max_steps)
+    print(f"run folder: {run}")
+
+
+if __name__ == "__main__":
+    main()

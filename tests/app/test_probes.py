@@ -1,0 +1,42 @@
+from fastapi.testclient import TestClient
+
+from app.main import create_app
+
+
+def test_readiness_before_and_after_loading(settings):
+    app = create_app(settings)
+    cold = TestClient(app)  # no context manager: the lifespan (model loading) has not run
+    assert cold.get("/healthz").status_code == 200
+    r = cold.get("/readyz")
+    assert r.status_code == 503 and r.json()["error"] == "not_ready" and r.headers["retry-after"]
+    assert cold.post("/segment", data={"class_id": "mug"}, files={"file": ("a.ply", b"x")}).status_code == 503
+    with TestClient(app) as warm:
+        assert warm.get("/readyz").json() == {"status": "ready"}
+
+
+def test_tampered_weights_stop_start_up(random_weights, tmp_path, settings):
+    import pytest
+
+    bad = tmp_path / "w.pt"
+    bad.write_bytes(random_weights.read_bytes() + b"tamper")
+    bad.with_suffix(".json").write_text(random_weights.with_suffix(".json").read_text())
+    app = create_app(settings.model_copy(update={"weights": bad}))
+    with pytest.raises(Exception, match="sha256"):
+        with TestClient(app):
+            pass
+
+
+def test_model_classes_metrics(client):
+    card = client.get("/model").json()
+    assert card["name"] == "graspseg-enhanced-dgcnn" and len(card["sha256"]) == 64
+    classes = client.get("/classes").json()
+    assert [c["name"] for c in classes][4] == "mug" and classes[4]["graspable"] == "handle"
+    client.get("/healthz")
+    text = client.get("/metrics").text
+    assert "graspseg_requests_total" in text and 'route="/healthz"' in text
+    assert "graspseg_in_flight_requests" in text and "graspseg_stage_seconds" in text
+
+
+def test_unknown_route_is_json(client):
+    r = client.get("/nope")
+    assert r.status_code == 404 and r.json()["error"] == "not_found"

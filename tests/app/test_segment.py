@@ -1,0 +1,145 @@
+import io
+
+import numpy as np
+import pytest
+
+from model.io.pointcloud import read_point_cloud, write_npy, write_ply
+from tests.conftest import EXAMPLES
+
+
+def _post(client, data, name="cloud.ply", class_id="mug", labels=None, params=None):
+    files = {"file": (name, data)}
+    if labels is not None:
+        files["labels"] = ("labels.txt", labels)
+    return client.post("/segment", data={"class_id": class_id}, files=files, params=params or {})
+
+
+def test_ply_with_labels_gives_iou(client):
+    data = (EXAMPLES / "mug.ply").read_bytes()
+    r = _post(client, data)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    n = len(read_point_cloud(data).points)
+    assert body["num_points"] == n and len(body["labels"]) == n and len(body["graspable_probability"]) == n
+    assert set(body["labels"]) <= {0, 1} and body["class_name"] == "mug" and body["class_id"] == 4
+    assert set(body["iou"]) == {"graspable", "non_graspable", "mean"}
+    assert 0 <= body["iou"]["mean"] <= 1
+    assert body["graspable_fraction"] == pytest.approx(np.mean(body["labels"]))
+    assert set(body["timings_ms"]) == {"parse", "mesh", "model", "total"}
+    assert body["model"]["name"] == "graspseg-enhanced-dgcnn"
+
+
+def test_npy_without_labels_and_separate_label_file(client):
+    data = (EXAMPLES / "knife.npy").read_bytes()
+    r = _post(client, data, "knife.npy", class_id="3")
+    assert r.status_code == 200 and r.json()["iou"] is None
+    labels = (EXAMPLES / "knife_labels.txt").read_bytes()
+    r = _post(client, data, "knife.npy", class_id="KNIFE", labels=labels)
+    assert r.status_code == 200 and r.json()["iou"] is not None
+    part_ids = "\n".join(str(6 + int(v)) for v in labels.split()).encode()  # knife parts 6/7
+    assert _post(client, data, "knife.npy", class_id=3, labels=part_ids).json()["iou"] == r.json()["iou"]
+
+
+@pytest.mark.parametrize("n", [100, 200_000])
+def test_resampling_returns_a_label_per_point(client, rng, n):
+    pts = rng.normal(size=(n, 3)).astype(np.float32)
+    r = _post(client, write_npy(pts), "c.npy", class_id=0)
+    assert r.status_code == 200 and len(r.json()["labels"]) == n
+
+
+def test_same_upload_same_answer(client, rng):
+    pts = rng.normal(size=(5000, 3)).astype(np.float32) * 0.05
+    a = _post(client, write_npy(pts), "c.npy", class_id=1).json()
+    b = _post(client, write_npy(pts), "c.npy", class_id=1).json()
+    assert a["labels"] == b["labels"] and a["graspable_probability"] == b["graspable_probability"]
+
+
+def test_ply_output_keeps_coordinates_and_colours(client):
+    data = (EXAMPLES / "mug.ply").read_bytes()
+    r = _post(client, data, params={"format": "ply"})
+    assert r.status_code == 200 and r.content.startswith(b"ply\n")
+    back = read_point_cloud(r.content)
+    assert np.allclose(back.points, read_point_cloud(data).points)
+    assert b"property uchar red" in r.content[:400]
+    assert back.labels.tolist() == _post(client, data).json()["labels"]
+
+
+def test_degenerate_cloud_falls_back_and_says_so(client):
+    pts = np.c_[np.linspace(0, 1, 200), np.zeros(200), np.zeros(200)]
+    body = _post(client, write_npy(pts), "line.npy", class_id=3).json()
+    assert len(body["labels"]) == 200
+    assert body["neighbourhood"] in ("mesh", "knn")
+    if body["neighbourhood"] == "knn":
+        assert body["warnings"]
+
+
+BAD = [
+    ("empty", b"", "cloud.ply", 400, "unreadable_file"),
+    ("random", bytes(np.random.default_rng(0).integers(128, 256, 3000, dtype=np.uint8)), "x.bin", 415, "unsupported_format"),
+    ("truncated", write_ply(np.zeros((500, 3)) + np.arange(500)[:, None])[:-50], "t.ply", 400, "unreadable_file"),
+    ("nan", write_npy(np.full((100, 3), np.nan)), "n.npy", 422, "invalid_points"),
+    ("few", write_npy(np.random.default_rng(0).normal(size=(10, 3))), "f.npy", 422, "invalid_points"),
+    ("shape", write_npy(np.zeros((100, 4, 2)).reshape(100, 8)), "s.npy", 422, "invalid_points"),
+]
+
+
+@pytest.mark.parametrize("name,data,filename,status,code", BAD, ids=[b[0] for b in BAD])
+def test_bad_files(client, name, data, filename, status, code):
+    r = _post(client, data, filename)
+    assert r.status_code == status, r.text
+    assert r.json()["error"] == code and len(r.json()["detail"]) > 15
+    assert client.get("/readyz").status_code == 200
+
+
+@pytest.mark.parametrize("class_id", ["-1", "6", "1e9", "../../etc", "cup", ""])
+def test_bad_class(client, class_id):
+    r = _post(client, (EXAMPLES / "mug.ply").read_bytes(), class_id=class_id)
+    assert r.status_code == 422 and r.json()["error"] in ("invalid_class", "invalid_request")
+
+
+def test_bad_labels(client):
+    data = (EXAMPLES / "knife.npy").read_bytes()
+    r = _post(client, data, "knife.npy", class_id=3, labels=b"0\n1\n")
+    assert r.status_code == 422 and r.json()["error"] == "invalid_labels" and "labels" in r.json()["detail"]
+    r = _post(client, data, "knife.npy", class_id=3, labels=("\n".join(["5"] * 2048)).encode())
+    assert r.status_code == 422 and r.json()["error"] == "invalid_labels"
+
+
+def test_missing_fields(client):
+    r = client.post("/segment", data={"class_id": "mug"})
+    assert r.status_code == 422 and r.json()["error"] == "invalid_request" and "file" in r.json()["detail"]
+
+
+def test_too_many_points(client, settings):
+    big = io.BytesIO()
+    np.save(big, np.zeros((10, 3), np.float32))
+    header_lie = big.getvalue().replace(b"(10, 3)", b"(900000, 3)")
+    r = _post(client, header_lie, "big.npy")
+    assert r.status_code == 413 and r.json()["error"] == "too_many_points"
+
+
+def test_upload_limit_while_streaming(client, settings):
+    chunk = b"0 0 0\n" * 100_000
+
+    def body():
+        for _ in range(20):  # 12 MB, over the 8 MiB test limit; no Content-Length is sent
+            yield chunk
+
+    boundary = "graspsegboundary"
+    head = (
+        f'--{boundary}\r\nContent-Disposition: form-data; name="class_id"\r\n\r\nmug\r\n'
+        f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="big.txt"\r\n\r\n'
+    ).encode()
+
+    def stream():
+        yield head
+        yield from body()
+        yield f"\r\n--{boundary}--\r\n".encode()
+
+    r = client.post("/segment", content=stream(), headers={"content-type": f"multipart/form-data; boundary={boundary}"})
+    assert r.status_code == 413 and r.json()["error"] == "payload_too_large"
+    r = client.post(
+        "/segment", content=b"x" * 10, headers={"content-length": str(10**10), "content-type": "multipart/form-data; boundary=x"}
+    )
+    assert r.status_code == 413
+    assert client.get("/readyz").status_code == 200

@@ -1,0 +1,36 @@
+import numpy as np
+
+from model.data import augment
+from model.data.generate import sample_shape
+
+
+def test_rotations_are_proper(rng):
+    for mode in ("up", "so3"):
+        r = augment.random_rotation(rng, mode)
+        assert np.allclose(r @ r.T, np.eye(3), atol=1e-9) and np.isclose(np.linalg.det(r), 1.0)
+    up = augment.random_rotation(rng, "up")
+    assert np.allclose(up[2], [0, 0, 1])
+
+
+def test_jitter_is_small_and_clipped(rng):
+    pts = np.zeros((1000, 3), dtype=np.float32)
+    out = augment.jitter(pts, rng, sigma=0.01, clip=0.02)
+    assert 0.007 < out.std() < 0.013 and np.abs(out).max() <= 0.02
+
+
+def test_density_field_leaves_regions_under_a_fifth(rng):
+    pts = sample_shape(4, 0).points
+    w = augment.density_weights(pts, rng)
+    assert w.min() / w.max() < 0.2
+    keep = augment.thin_by_density(pts, 500, rng)
+    assert len(np.unique(keep)) == 500
+
+
+def test_hidden_point_removal_sees_one_side():
+    theta = np.linspace(0, np.pi, 40)
+    phi = np.linspace(0, 2 * np.pi, 80)
+    t, p = np.meshgrid(theta, phi)
+    sphere = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).reshape(-1, 3)
+    visible = augment.visible_from(sphere, np.array([0.0, 0.0, 5.0]))
+    assert 0.2 * len(sphere) < len(visible) < 0.7 * len(sphere)
+    assert sphere[visible, 2].min() > -0.3

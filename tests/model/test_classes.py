@@ -1,0 +1,25 @@
+import pytest
+
+from model.classes import CLASSES, NUM_PARTS, UnknownClassError, label_rgb, part_id, resolve_class
+
+
+def test_order_and_parts():
+    assert [c.name for c in CLASSES] == ["bottle", "eyeglasses", "headphones", "knife", "mug", "scissors"]
+    assert NUM_PARTS == 12
+    assert part_id(4, 1) == 9 and part_id(0, 0) == 0
+
+
+@pytest.mark.parametrize("value,expected", [(4, "mug"), ("4", "mug"), ("MuG", "mug"), (" knife ", "knife"), (0, "bottle")])
+def test_resolve(value, expected):
+    assert resolve_class(value).name == expected
+
+
+@pytest.mark.parametrize("value", [-1, 6, 10**9, "1e9", "../../etc", "", "cup", True])
+def test_resolve_rejects(value):
+    with pytest.raises(UnknownClassError):
+        resolve_class(value)
+
+
+def test_colours_red_and_yellow():
+    assert label_rgb(1)[0] > 200 and label_rgb(1)[1] < 100
+    assert label_rgb(0)[0] > 200 and label_rgb(0)[1] > 150
