@@ -28,6 +28,14 @@ def random_rotation(rng: np.random.Generator, mode: str = "so3") -> np.ndarray:
     raise ValueError(f"unknown rotation mode {mode!r}; use 'up' or 'so3'")
 
 
+def small_tilt(rng: np.random.Generator, max_deg: float) -> np.ndarray:
+    """A rotation about a random horizontal axis by up to ``max_deg``: a camera frame that is
+    gravity-aligned only roughly, as a robot's usually is."""
+    axis_angle = rng.uniform(0.0, 2.0 * np.pi)
+    axis = np.array([np.cos(axis_angle), np.sin(axis_angle), 0.0])
+    return Rotation.from_rotvec(axis * np.radians(rng.uniform(0.0, max_deg))).as_matrix()
+
+
 def rotate(points: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     return (points @ rotation.T).astype(np.float32)
 
@@ -46,6 +54,8 @@ def augment(points: np.ndarray, rng: np.random.Generator, config: dict) -> np.nd
     out = points
     if config.get("rotation"):
         out = rotate(out, random_rotation(rng, config["rotation"]))
+    if config.get("tilt_deg", 0.0) > 0:
+        out = rotate(out, small_tilt(rng, config["tilt_deg"]))
     if config.get("scale_translate", True):
         out = translate_scale(out, rng, config.get("shift", 0.1), tuple(config.get("scale_range", (0.8, 1.2))))
     if config.get("jitter", 0.0) > 0:

@@ -113,7 +113,7 @@ def make_variant(name: str, split: Split, seed: int = 1234) -> Split:
         elif name == "so3":
             pts = augment.rotate(pts, augment.random_rotation(rng, "so3"))
         else:
-            dense, dense_lab = _dense_sample(int(split.class_ids[i]), int(split.seeds[i]))
+            dense, dense_lab = dense_sample(int(split.class_ids[i]), int(split.seeds[i]))
             if name == "uneven_density":
                 keep = augment.thin_by_density(dense, POINTS_PER_SHAPE, rng)
             elif name == "partial_view":
@@ -135,7 +135,7 @@ def make_variant(name: str, split: Split, seed: int = 1234) -> Split:
     )
 
 
-def _dense_sample(class_id: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def dense_sample(class_id: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
 
     mesh, face_labels = combine(build_parts(class_id, seed)[0])

@@ -50,12 +50,38 @@ def render_grid(clouds: list[list[tuple[np.ndarray, np.ndarray, str]]], out: Pat
     plt.close(fig)
 
 
+def render_predictions(weights: Path, split_path: Path, out: Path, per_class: int) -> None:
+    """Prediction beside ground truth for the first test objects of each class."""
+    from model.data.dataset import load_split
+    from model.inference import Segmenter
+    from model.metrics import object_iou
+
+    segmenter = Segmenter.from_file(weights)
+    split = load_split(split_path)
+    rows = []
+    for cls in CLASSES:
+        row = []
+        for s in np.flatnonzero(split.class_ids == cls.id)[:per_class]:
+            pts, truth = split.points[s], split.labels[s]
+            pred = segmenter.segment(pts, cls.id).labels
+            row.append((pts, pred, f"predicted (IoU {100 * object_iou(pred, truth).mean:.1f})"))
+            row.append((pts, truth, "ground truth"))
+        rows.append(row)
+    render_grid(rows, out, [c.name for c in CLASSES])
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Preview generated objects as a PNG grid.")
+    parser = argparse.ArgumentParser(description="Preview generated objects (or predictions) as a PNG grid.")
     parser.add_argument("--out", type=Path, default=Path("docs/preview.png"))
     parser.add_argument("--per-class", type=int, default=6)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--weights", type=Path, help="render predictions of these weights beside ground truth")
+    parser.add_argument("--split", type=Path, default=Path("data/test.npz"))
     args = parser.parse_args(argv)
+    if args.weights:
+        render_predictions(args.weights, args.split, args.out, max(1, args.per_class // 2))
+        print(f"wrote {args.out}")
+        return
     from model.data.generate import sample_shape
 
     rows = []

@@ -131,7 +131,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
-            losses.append(float(loss))
+            losses.append(loss.item())
             correct += int((part_scores.argmax(1) == lab).sum())
             seen += lab.numel()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}", acc=f"{correct / seen:.3f}")

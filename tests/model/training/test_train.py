@@ -50,7 +50,7 @@ def test_a_few_steps_lower_the_loss(tmp_path):
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(loss.item())
     assert np.mean(losses[-3:]) < 0.7 * np.mean(losses[:3])
 
 
