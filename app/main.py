@@ -19,14 +19,16 @@ from model.inference import Segmenter
 
 log = logging.getLogger("graspseg")
 VERSION = "1.0.0"
+WARMUP_RUNS = 3
 
 
 def load_model(state: ServiceState) -> None:
-    """Load and verify the weights, then warm up with one inference before reporting ready."""
+    """Load and verify the weights, then warm up before reporting ready."""
     segmenter = Segmenter.from_file(state.settings.weights)
     rng = np.random.default_rng(0)
     warm = rng.normal(size=(segmenter.points, 3)).astype(np.float32)
-    segmenter.segment(warm, 0)
+    for _ in range(WARMUP_RUNS):  # TorchScript's profiling executor optimises over the first calls
+        segmenter.segment(warm, 0)
     state.segmenter = segmenter
     state.ready = True
     log.info("model %s %s ready (sha256 %s)", segmenter.card["name"], segmenter.card["version"], segmenter.card["sha256"])

@@ -40,3 +40,12 @@ def test_model_classes_metrics(client):
 def test_unknown_route_is_json(client):
     r = client.get("/nope")
     assert r.status_code == 404 and r.json()["error"] == "not_found"
+
+
+def test_full_queue_answers_503_with_retry_after(settings):
+    from tests.conftest import EXAMPLES
+
+    with TestClient(create_app(settings.model_copy(update={"max_queue": 0, "retry_after_s": 3}))) as c:
+        r = c.post("/segment", data={"class_id": "mug"}, files={"file": ("m.ply", (EXAMPLES / "mug.ply").read_bytes())})
+        assert r.status_code == 503 and r.json()["error"] == "overloaded" and r.headers["retry-after"] == "3"
+        assert 'graspseg_errors_total{kind="overloaded"} 1.0' in c.get("/metrics").text
