@@ -13,24 +13,28 @@ from model.classes import class_names
 from model.data.dataset import VARIANTS, load_split
 from model.evaluation.predict import Network, predict_graspable, score
 from model.metrics import SegmentationScores
-from model.training.data import cached_subsets
+from model.training.data import cached_subsets, take_subsets
 
 EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
 
 
 def evaluate_sets(
-    network: Network, k: int, method: str, data_dir: Path, sets: tuple[str, ...] = EVAL_SETS
+    network: Network, k: int, method: str, data_dir: Path, sets: tuple[str, ...] = EVAL_SETS, points: int | None = None
 ) -> dict[str, SegmentationScores]:
-    """Scores of one network on each named split file that exists under ``data_dir``."""
+    """Scores of one network on each named split file that exists under ``data_dir``.
+
+    ``points`` below the stored 2,048 evaluates on a fixed random subset of each shape.
+    """
     out = {}
     for name in sets:
         path = data_dir / f"{name}.npz"
         if not path.exists():
             continue
         split = load_split(path)
-        cache = cached_subsets(split, name, split.points.shape[1], 1, k, method, data_dir / "cache")
-        probs = predict_graspable(network, split.points, split.class_ids, cache.neighbours[:, 0])
-        out[name] = score(probs, split.labels, split.class_ids)
+        cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, data_dir / "cache")
+        pts, labels = take_subsets(split, cache)
+        probs = predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0])
+        out[name] = score(probs, labels, split.class_ids)
     return out
 
 

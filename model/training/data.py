@@ -70,6 +70,13 @@ def cached_subsets(
     return CachedSubsets(subsets.astype(np.int16), neighbours)
 
 
+def take_subsets(split: Split, cache: CachedSubsets) -> tuple[np.ndarray, np.ndarray]:
+    """Points (S, P, 3) and labels (S, P) of each shape's first cached subset."""
+    subset = cache.subsets[:, 0].astype(np.int64)
+    points = np.take_along_axis(split.points, subset[:, :, None], axis=1)
+    return points, np.take_along_axis(split.labels, subset, axis=1)
+
+
 def batches(
     split: Split,
     cache: CachedSubsets,

@@ -24,7 +24,7 @@ from model.classes import class_names
 from model.data.dataset import load_split
 from model.evaluation.predict import predict_graspable, score
 from model.network.dgcnn import DGCNNPartSeg, class_part_scores
-from model.training.data import batches, cached_subsets
+from model.training.data import batches, cached_subsets, take_subsets
 from model.training.loss import class_loss_weights, weighted_part_loss
 
 
@@ -109,7 +109,9 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
     elif log_path.exists():
         log_path.unlink()
 
-    val_cache = cached_subsets(val_split, "val", val_split.points.shape[1], 1, k, method, cache_dir)
+    val_points = int(config.get("val_points", val_split.points.shape[1]))
+    val_cache = cached_subsets(val_split, "val", val_points, 1, k, method, cache_dir)
+    val_pts, val_labels = take_subsets(val_split, val_cache)
     fields = ["epoch", "points", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], "seconds"]
     for epoch in range(start_epoch, total_epochs):
         phase = phase_of(config, epoch)
@@ -136,8 +138,8 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             seen += lab.numel()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}", acc=f"{correct / seen:.3f}")
         model.eval()
-        probs = predict_graspable(model, val_split.points, val_split.class_ids, val_cache.neighbours[:, 0])
-        scores = score(probs, val_split.labels, val_split.class_ids)
+        probs = predict_graspable(model, val_pts, val_split.class_ids, val_cache.neighbours[:, 0])
+        scores = score(probs, val_labels, val_split.class_ids)
         elapsed += time.perf_counter() - started
         row = {
             "epoch": epoch + 1,

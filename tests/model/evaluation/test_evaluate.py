@@ -1,0 +1,35 @@
+import numpy as np
+import torch
+
+from model.data.dataset import build_dataset
+from model.evaluation.evaluate import EVAL_SETS, as_metrics, evaluate_sets, table
+from model.evaluation.predict import predict_graspable, score
+from model.network.dgcnn import DGCNNPartSeg
+
+
+def test_evaluation_covers_test_and_every_variant(tmp_path):
+    build_dataset(tmp_path, seed=0, per_class=7, variants=True)
+    torch.manual_seed(0)
+    model = DGCNNPartSeg().eval()
+    results = evaluate_sets(model, 20, "mesh", tmp_path, points=256)
+    assert tuple(results) == EVAL_SETS
+    for s in results.values():
+        assert len(s.per_class) == 6 and 0.0 <= s.gmiou <= 100.0
+    text = table(results)
+    assert text.count("\n") == len(EVAL_SETS) + 1 and "| test_so3 |" in text
+    assert set(as_metrics(results)["test"]["class_miou"]) == {"bottle", "eyeglasses", "headphones", "knife", "mug", "scissors"}
+
+
+def test_perfect_scores_reach_100():
+    labels = np.array([[0, 1, 1, 0]] * 2)
+    s = score(labels.astype(float), labels, np.array([0, 4]))
+    assert s.gmiou == 100.0
+
+
+def test_predict_graspable_is_a_probability():
+    torch.manual_seed(0)
+    model = DGCNNPartSeg().eval()
+    pts = np.random.default_rng(0).normal(size=(3, 64, 3)).astype(np.float32)
+    nbr = np.random.default_rng(1).integers(0, 64, (3, 64, 20))
+    p = predict_graspable(model, pts, np.array([0, 1, 2]), nbr, batch_size=2)
+    assert p.shape == (3, 64) and ((0 <= p) & (p <= 1)).all()
