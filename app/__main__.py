@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+import signal
+
 import uvicorn
 
 from app.settings import Settings
 
 
+def _drained(signum: int, frame: object) -> None:
+    """Runs after uvicorn has drained: it re-raises the signal it caught, and a planned stop exits 0."""
+
+
 def main() -> None:
     settings = Settings()
+    # uvicorn stops accepting on SIGTERM / SIGINT, finishes requests in flight (up to the
+    # graceful timeout), then re-raises the signal to the handler that was there before it.
+    signal.signal(signal.SIGTERM, _drained)
+    signal.signal(signal.SIGINT, _drained)
     uvicorn.run("app.main:app", host=settings.host, port=settings.port, timeout_graceful_shutdown=30, log_level="info")
 
 

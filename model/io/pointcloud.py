@@ -165,8 +165,8 @@ def _read_npy(data: bytes, max_points: int, what: str) -> np.ndarray:
             shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream, max_header_size=10_000)
         else:
             raise ValueError(f"unknown NPY version {version}")
-    except (ValueError, OSError, SyntaxError, TypeError) as exc:
-        raise PointCloudError("malformed", f"{what} has an unreadable header: {exc}") from None
+    except Exception as exc:  # numpy's header parser raises ValueError, SyntaxError, TokenError, ...
+        raise PointCloudError("malformed", f"{what} has an unreadable header: {type(exc).__name__}") from None
     if dtype.hasobject or dtype.fields is not None or dtype.kind not in "fiub":
         raise PointCloudError(
             "invalid_points", f"{what} has dtype {dtype}; use a real numeric dtype such as float32 (objects are never unpickled)"
