@@ -95,7 +95,6 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Export a training checkpoint to weights/ with its card.")
     parser.add_argument("checkpoint", type=Path)
     parser.add_argument("--out", type=Path, default=Path("weights/graspseg_dgcnn.pt"))
-    parser.add_argument("--data", type=Path, default=Path("data"), help="data set to evaluate for the card's metrics")
     parser.add_argument("--version", default="1.0.0")
     args = parser.parse_args(argv)
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
@@ -120,14 +119,9 @@ def main(argv: list[str] | None = None) -> None:
         },
         "dataset_seed": config["dataset_seed"],
     }
-    if (args.data / "test.npz").exists():
-        from model.evaluation.evaluate import as_metrics, evaluate_sets, table
-
-        results = evaluate_sets(model, config["k"], config["neighbourhood"], args.data)
-        fields["metrics"] = {"test_sets": as_metrics(results), "command": f"graspseg-evaluate --weights {args.out}"}
-        print(table(results))
     card = export(model, args.out, fields, version=args.version)
     print(f"wrote {args.out} sha256 {card['sha256']} and {card_path(args.out)}")
+    print(f"next: graspseg-evaluate --weights {args.out} --write-card (adds the test metrics to the card)")
 
 
 if __name__ == "__main__":

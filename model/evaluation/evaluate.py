@@ -56,12 +56,13 @@ def as_metrics(results: dict[str, SegmentationScores]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from model.weights import DEFAULT_WEIGHTS, load_torchscript
+    from model.weights import DEFAULT_WEIGHTS, card_path, load_torchscript
 
     parser = argparse.ArgumentParser(description="Evaluate exported weights on the test split and its variants.")
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
     parser.add_argument("--data", type=Path, default=Path("data"))
     parser.add_argument("--json", action="store_true", help="print metrics as JSON as well")
+    parser.add_argument("--write-card", action="store_true", help="record the metrics in the weights card")
     args = parser.parse_args(argv)
     if not (args.data / "test.npz").exists():
         raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
@@ -71,6 +72,16 @@ def main(argv: list[str] | None = None) -> None:
     print(table(results))
     if args.json:
         print(json.dumps(as_metrics(results)))
+    if args.write_card:
+        path = card_path(args.weights)
+        card = json.loads(path.read_text())
+        card["metrics"] = {
+            "test_sets": as_metrics(results),
+            "points": int(card["points"]),
+            "command": f"graspseg-evaluate --weights {args.weights} --data {args.data}",
+        }
+        path.write_text(json.dumps(card, indent=2) + "\n")
+        print(f"wrote the metrics into {path}")
 
 
 if __name__ == "__main__":

@@ -105,7 +105,11 @@ def read_labels(data: bytes, filename: str | None = None, max_points: int = DEFA
     if not data:
         raise PointCloudError("invalid_labels", "the labels file is empty")
     if data.startswith(NPY_MAGIC):
-        arr = _read_npy(data, max_points, "the labels NPY file")
+        try:
+            arr = _read_npy(data, max_points, "the labels NPY file")
+        except PointCloudError as exc:
+            kind = "too_many_points" if exc.kind == "too_many_points" else "invalid_labels"
+            raise PointCloudError(kind, exc.message) from None
     elif _looks_like_text(data[:4096]):
         try:
             arr = np.array(data.decode("ascii").split(), dtype=np.float64)

@@ -161,6 +161,9 @@ def test_labels_files():
         read_labels(b"0.5\n1\n")
     with pytest.raises(PointCloudError):
         read_labels(b"\x00\xff")
+    with pytest.raises(PointCloudError) as info:
+        read_labels(_npy(np.array([{"a": 1}], dtype=object), allow_pickle=True))
+    assert info.value.kind == "invalid_labels"
 
 
 def test_detect_format_uses_content_not_name(cloud):
