@@ -79,9 +79,7 @@ def ring_neighbours(points: np.ndarray, graph: sp.csr_matrix, k: int) -> np.ndar
     over neighbours.
     """
     n = len(points)
-    step = graph.astype(np.int32).tolil()
-    step.setdiag(1)
-    step = step.tocsr()
+    step = (graph.astype(np.int32) + sp.identity(n, dtype=np.int32, format="csr")).tocsr()
     # entries of step (ring <= 1) get a large value; ring-2-only entries keep their path count
     marked = (step @ step + 1_000_000 * step).tocsr()
     marked.sort_indices()
