@@ -43,6 +43,8 @@ def segment_upload(
     n = len(cloud.points)
     if n < min_points:
         raise PointCloudError("invalid_points", f"the cloud has {n} points; send at least {min_points}")
+    if float(np.ptp(cloud.points, axis=0).max()) <= 1e-9:
+        raise PointCloudError("invalid_points", f"all {n} points coincide: send a scan of the object's surface")
     truth = cloud.labels
     if labels_data is not None:
         truth = read_labels(labels_data, labels_filename, max_points=max_points)
