@@ -74,7 +74,8 @@ def export(model: DGCNNPartSeg, out: Path, card_fields: dict, points: int = 2048
         "points": points,
         "k": model.k,
         "inputs": {
-            "points": "(B, 3, N) float32, centred and scaled into the unit sphere",
+            "points": "(B, 3, N) float32: centred, scaled into the unit sphere, then turned to the canonical yaw "
+            "(model.geometry.normalize.to_network_frame)",
             "class_ids": "(B,) int64",
             "transform_neighbours": "(B, N, k) int64 indices from model.geometry.neighbourhood",
         },

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from model.geometry.neighbourhood import neighbourhood
-from model.geometry.normalize import normalize_points
+from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.resample import nearest_sampled, resample_indices
 from model.network.dgcnn import class_part_scores
 from model.weights import load_torchscript
@@ -49,6 +49,7 @@ class Segmenter:
         idx = resample_indices(len(points), self.points)
         sampled = points[idx]
         unit, _, _ = normalize_points(sampled)
+        unit = to_network_frame(unit)
         t1 = time.perf_counter()
         nb = neighbourhood(unit, self.k, self.method, self.alpha)
         t2 = time.perf_counter()

@@ -7,6 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from model.geometry.normalize import to_network_frame
 from model.metrics import SegmentationScores, object_ious, summarize
 from model.network.dgcnn import class_part_scores
 
@@ -21,7 +22,8 @@ def predict_graspable(
     out = []
     for start in range(0, len(points), batch_size):
         sl = slice(start, start + batch_size)
-        pts = torch.from_numpy(np.ascontiguousarray(points[sl], dtype=np.float32)).transpose(1, 2).contiguous()
+        framed = np.stack([to_network_frame(p) for p in points[sl]])
+        pts = torch.from_numpy(framed).transpose(1, 2).contiguous()
         cls = torch.from_numpy(class_ids[sl].astype(np.int64))
         nbr = torch.from_numpy(neighbours[sl].astype(np.int64))
         scores = class_part_scores(network(pts, cls, nbr), cls)

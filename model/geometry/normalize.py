@@ -17,3 +17,28 @@ def normalize_points(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]
     if not np.isfinite(scale) or scale <= 0.0:
         scale = 1.0
     return ((pts - centre) / scale).astype(np.float32), centre.astype(np.float32), scale
+
+
+def canonical_yaw(points: np.ndarray) -> np.ndarray:
+    """The rotation about z that puts the cloud's main horizontal axis on +x, heavier tail first.
+
+    Clouds arrive with any yaw. DGCNN is not rotation invariant and learns yaw invariance only
+    from many more steps than two CPU cores give, so every cloud is turned into this frame
+    before the network, in training and in serving alike. The axis is the leading eigenvector
+    of the x-y covariance; its sign is fixed by the third moment along it, so a knife's handle
+    or a mug's handle falls on a consistent side.
+    """
+    xy = np.asarray(points, dtype=np.float64)[:, :2]
+    xy = xy - xy.mean(axis=0)
+    cov = xy.T @ xy / max(len(xy), 1)
+    _, vecs = np.linalg.eigh(cov)
+    axis = vecs[:, 1]
+    if np.mean((xy @ axis) ** 3) < 0:
+        axis = -axis
+    c, s = axis
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def to_network_frame(points: np.ndarray) -> np.ndarray:
+    """Canonical yaw applied to points already in the unit sphere (float32)."""
+    return (np.asarray(points) @ canonical_yaw(points).T).astype(np.float32)

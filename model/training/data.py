@@ -18,6 +18,7 @@ from tqdm import tqdm
 from model.data.augment import augment
 from model.data.dataset import Split
 from model.geometry.neighbourhood import neighbourhood
+from model.geometry.normalize import to_network_frame
 
 
 def _one(args: tuple[np.ndarray, int, str]) -> np.ndarray:
@@ -96,7 +97,7 @@ def batches(
             p = split.points[s, subset]
             if augmentation:
                 p = augment(p, rng, augmentation)
-            pts.append(p)
+            pts.append(to_network_frame(p))
             nbr.append(cache.neighbours[s, v].astype(np.int64))
             lab.append(split.labels[s, subset])
         yield (

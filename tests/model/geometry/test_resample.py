@@ -22,3 +22,17 @@ def test_nearest_and_normalise(rng):
     assert np.isclose(np.linalg.norm(unit, axis=1).max(), 1.0) and np.allclose(unit * scale + centre, pts, atol=1e-4)
     flat, _, s = normalize_points(np.ones((10, 3)))
     assert s == 1.0 and np.allclose(flat, 0)
+
+
+def test_canonical_yaw_removes_any_rotation_about_z(rng):
+    from model.data.augment import random_rotation, rotate
+    from model.data.generate import sample_shape
+    from model.geometry.normalize import canonical_yaw, to_network_frame
+
+    shape = sample_shape(3, 2)  # a knife: clearly elongated
+    base = to_network_frame(shape.points)
+    for _ in range(5):
+        turned = rotate(shape.points, random_rotation(rng, "up"))
+        assert np.abs(to_network_frame(turned) - base).max() < 1e-4
+    r = canonical_yaw(shape.points)
+    assert np.allclose(r @ r.T, np.eye(3)) and np.isclose(np.linalg.det(r), 1.0) and np.allclose(r[2], [0, 0, 1])
