@@ -33,7 +33,6 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
         end = path[0] if side > 0 else path[-1]
         cup_centre = np.array([end[0] + side * 0.004, 0.0, end[2] - 0.012 - cup_r * p["cup_oval"]])
         cup = trimesh.creation.cylinder(radius=cup_r, height=depth, sections=32)
-        cup.apply_scale([1.0, 1.0, 1.0])
         cup.apply_transform(rotation("y", 0.5 * np.pi))
         cup.apply_scale([1.0, 1.0, p["cup_oval"]])
         cup.apply_translation(cup_centre)

@@ -39,7 +39,6 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
     height, wall = p["height"], p["wall"]
     zs = np.linspace(0.0, height, 16)
     outer = _wall_radius(zs, p)
-    inner = outer - wall
     bottom = max(wall, 0.006)
     zin = np.linspace(height, bottom, 16)
     inner = _wall_radius(zin, p) - wall
