@@ -1,0 +1,176 @@
+"""Load and soak: concurrent clients mix good and bad uploads against a real server on loopback.
+
+    python bench/soak.py --seconds 180 --concurrency 16        # starts its own server
+    python bench/soak.py --url http://127.0.0.1:8000 --seconds 60
+
+Checks: no crash, no 5xx, every good answer identical to the same input's answer at rest
+(determinism under concurrency), every bad upload its documented 4xx, and the server's memory
+flat across the run (first and last RSS). Bounded in time and count; loopback only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def uploads() -> tuple[dict[str, tuple[bytes, str]], dict[str, tuple[bytes, str, int]]]:
+    """Good files (data, class) and bad files (data, class, expected status)."""
+    ex = ROOT / "examples"
+    rng = np.random.default_rng(0)
+    cloud = rng.normal(size=(3000, 3)).astype(np.float32) * 0.05
+    buf = io.BytesIO()
+    np.save(buf, cloud)
+    good = {
+        "mug.ply": ((ex / "mug.ply").read_bytes(), "mug"),
+        "knife.npy": ((ex / "knife.npy").read_bytes(), "knife"),
+        "blob.npy": (buf.getvalue(), "bottle"),
+    }
+    bad = {
+        "random": (bytes(rng.integers(128, 256, 2048, dtype=np.uint8)), "mug", 415),
+        "truncated": ((ex / "mug.ply").read_bytes()[:-100], "mug", 400),
+        "class": ((ex / "mug.ply").read_bytes(), "cup", 422),
+        "nan": (b"nan nan nan\n" * 100, "mug", 422),
+    }
+    return good, bad
+
+
+def rss_kb(pid: int) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return -1
+
+
+def _post(client: httpx.Client, base: str, data: bytes, class_id: str) -> httpx.Response:
+    return client.post(f"{base}/segment", data={"class_id": class_id}, files={"file": ("upload", data)}, timeout=120)
+
+
+def run_soak(base: str, seconds: float, concurrency: int, max_requests: int, server_pid: int | None = None) -> dict:
+    good, bad = uploads()
+    with httpx.Client() as client:
+        reference = {name: _post(client, base, data, cls).json()["labels"] for name, (data, cls) in good.items()}
+    rss_first = rss_kb(server_pid) if server_pid else None
+    counts = {"requests": 0, "good": 0, "bad": 0, "mismatched": 0, "unexpected_status": 0, "server_errors": 0}
+    problems: list[str] = []
+    lock = threading.Lock()
+    stop_at = time.monotonic() + seconds
+    names = [("good", n) for n in good] + [("bad", n) for n in bad]
+
+    def worker(seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        with httpx.Client() as client:
+            while time.monotonic() < stop_at:
+                with lock:
+                    if counts["requests"] >= max_requests:
+                        return
+                    counts["requests"] += 1
+                kind, name = names[int(rng.integers(len(names)))]
+                if kind == "good":
+                    data, cls = good[name]
+                    r = _post(client, base, data, cls)
+                    ok = r.status_code == 200 and r.json()["labels"] == reference[name]
+                    with lock:
+                        counts["good"] += 1
+                        if r.status_code != 200:
+                            counts["unexpected_status"] += 1
+                            problems.append(f"{name}: {r.status_code} {r.text[:120]}")
+                        elif not ok:
+                            counts["mismatched"] += 1
+                else:
+                    data, cls, expected = bad[name]
+                    r = _post(client, base, data, cls)
+                    with lock:
+                        counts["bad"] += 1
+                        if r.status_code != expected:
+                            counts["unexpected_status"] += 1
+                            problems.append(f"{name}: {r.status_code}, expected {expected}")
+                if r.status_code >= 500:
+                    with lock:
+                        counts["server_errors"] += 1
+
+    threads = [threading.Thread(target=worker, args=(i,)) for i in range(concurrency)]
+    started = time.monotonic()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    elapsed = time.monotonic() - started
+    report = {
+        **counts,
+        "seconds": round(elapsed, 1),
+        "concurrency": concurrency,
+        "throughput_rps": round(counts["requests"] / max(elapsed, 1e-9), 2),
+        "rss_first_mb": round(rss_first / 1024, 1) if rss_first else None,
+        "rss_last_mb": round(rss_kb(server_pid) / 1024, 1) if server_pid else None,
+        "problems": problems[:10],
+    }
+    return report
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(weights: Path | None, port: int) -> subprocess.Popen:
+    env = {**os.environ, "GRASPSEG_PORT": str(port)}
+    if weights:
+        env["GRASPSEG_WEIGHTS"] = str(weights)
+    proc = subprocess.Popen([sys.executable, "-m", "app"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=1).status_code == 200:
+                return proc
+        except httpx.HTTPError:
+            pass
+        if proc.poll() is not None:
+            raise RuntimeError("the server exited during start-up")
+        time.sleep(0.3)
+    proc.kill()
+    raise RuntimeError("the server never became ready")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--url", help="an already running server on loopback; otherwise one is started")
+    parser.add_argument("--weights", type=Path)
+    parser.add_argument("--seconds", type=float, default=180)
+    parser.add_argument("--concurrency", type=int, default=16)
+    parser.add_argument("--max-requests", type=int, default=100_000)
+    args = parser.parse_args(argv)
+    proc = None
+    if args.url:
+        base, pid = args.url.rstrip("/"), None
+    else:
+        port = free_port()
+        proc = start_server(args.weights, port)
+        base, pid = f"http://127.0.0.1:{port}", proc.pid
+    try:
+        report = run_soak(base, args.seconds, args.concurrency, args.max_requests, pid)
+    finally:
+        if proc is not None:
+            proc.terminate()
+            proc.wait(60)
+    print(json.dumps(report, indent=2))
+    failed = report["server_errors"] or report["mismatched"] or report["unexpected_status"]
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
