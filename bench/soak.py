@@ -59,11 +59,23 @@ def _post(client: httpx.Client, base: str, data: bytes, class_id: str) -> httpx.
     return client.post(f"{base}/segment", data={"class_id": class_id}, files={"file": ("upload", data)}, timeout=120)
 
 
-def run_soak(base: str, seconds: float, concurrency: int, max_requests: int, server_pid: int | None = None) -> dict:
+def run_soak(
+    base: str, seconds: float, concurrency: int, max_requests: int, server_pid: int | None = None, warmup_seconds: float = 5.0
+) -> dict:
+    """Warm up at full concurrency (thread pools and allocator caches fill), then measure."""
     good, bad = uploads()
     with httpx.Client() as client:
         reference = {name: _post(client, base, data, cls).json()["labels"] for name, (data, cls) in good.items()}
+    _phase(base, warmup_seconds, concurrency, max_requests, good, bad, reference)
     rss_first = rss_kb(server_pid) if server_pid else None
+    report = _phase(base, seconds, concurrency, max_requests, good, bad, reference)
+    report["rss_first_mb"] = round(rss_first / 1024, 1) if rss_first else None
+    report["rss_last_mb"] = round(rss_kb(server_pid) / 1024, 1) if server_pid else None
+    report["warmup_seconds"] = warmup_seconds
+    return report
+
+
+def _phase(base: str, seconds: float, concurrency: int, max_requests: int, good: dict, bad: dict, reference: dict) -> dict:
     counts = {"requests": 0, "good": 0, "bad": 0, "mismatched": 0, "unexpected_status": 0, "server_errors": 0}
     problems: list[str] = []
     lock = threading.Lock()
@@ -109,16 +121,13 @@ def run_soak(base: str, seconds: float, concurrency: int, max_requests: int, ser
     for t in threads:
         t.join()
     elapsed = time.monotonic() - started
-    report = {
+    return {
         **counts,
         "seconds": round(elapsed, 1),
         "concurrency": concurrency,
         "throughput_rps": round(counts["requests"] / max(elapsed, 1e-9), 2),
-        "rss_first_mb": round(rss_first / 1024, 1) if rss_first else None,
-        "rss_last_mb": round(rss_kb(server_pid) / 1024, 1) if server_pid else None,
         "problems": problems[:10],
     }
-    return report
 
 
 def free_port() -> int:
