@@ -39,10 +39,13 @@ def raw_delaunay(points: np.ndarray) -> np.ndarray:
     tri = Delaunay(points, qhull_options="QJ Qbb Qc")
     s = tri.simplices
     pairs = np.concatenate([s[:, [a, b]] for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))])
-    n = len(points)
+    return ring_neighbours(points, symmetric_graph(pairs, len(points)), K)
+
+
+def symmetric_graph(pairs: np.ndarray, n: int) -> sp.csr_matrix:
+    """An undirected 0/1 adjacency from (i, j) pairs, duplicates merged."""
     g = sp.csr_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    g = ((g + g.T) > 0).astype(np.int8).tocsr()
-    return ring_neighbours(points, g, K)
+    return ((g + g.T) > 0).astype(np.int8).tocsr()
 
 
 def ball_pivoting() -> Callable[[np.ndarray], np.ndarray] | None:
@@ -58,13 +61,10 @@ def ball_pivoting() -> Callable[[np.ndarray], np.ndarray] | None:
         radii = o3d.utility.DoubleVector([1.5 * spacing, 3 * spacing, 6 * spacing])
         mesh = o3d.geometry.TriangleMesh.create_from_point_cloud_ball_pivoting(pc, radii)
         tris = np.asarray(mesh.triangles)
-        n = len(points)
         if len(tris) == 0:
             return knn_indices(points, K)
         pairs = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [0, 2]]])
-        g = sp.csr_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-        g = ((g + g.T) > 0).astype(np.int8).tocsr()
-        return ring_neighbours(points, g, K)
+        return ring_neighbours(points, symmetric_graph(pairs, len(points)), K)
 
     return run
 
