@@ -42,7 +42,7 @@ export: install
 	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_weighted/best.pt --out weights/graspseg_dgcnn.pt
 
 evaluate: install
-	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data
+	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
 
 openapi: install
 	$(BIN)/graspseg-openapi
