@@ -1,12 +1,6 @@
 """A shortened, bounded soak against the real server (the full run is `python bench/soak.py`)."""
 
-import importlib.util
-
-from tests.conftest import ROOT
-
-spec = importlib.util.spec_from_file_location("soak", ROOT / "bench" / "soak.py")
-soak = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(soak)
+from tests.conftest import soak
 
 
 def test_short_soak_is_clean_deterministic_and_flat(random_weights):
