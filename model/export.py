@@ -19,7 +19,7 @@ import torch
 
 from model.classes import CLASSES
 from model.geometry.neighbourhood import MAX_RINGS, SPACING_NEIGHBOURS
-from model.network.dgcnn import DGCNNPartSeg
+from model.network.build import build_network
 from model.weights import card_path, sha256_of
 
 MODEL_NAME = "graspseg-enhanced-dgcnn"
@@ -34,9 +34,11 @@ def example_inputs(points: int, k: int, seed: int = 0) -> tuple[torch.Tensor, to
 
 
 def script_module(model: torch.nn.Module) -> torch.jit.ScriptModule:
+    """Scripted and frozen: parameters become constants, so the batch-norm folding in the eval
+    path is computed once at export instead of on every request."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return torch.jit.script(model.eval())
+        return torch.jit.freeze(torch.jit.script(model.eval()))
 
 
 def export_program(model: torch.nn.Module, points: int, k: int):
@@ -50,7 +52,9 @@ def max_difference(a: torch.nn.Module, b, inputs) -> float:
         return float((a(*inputs) - b(*inputs)).abs().max())
 
 
-def export(model: DGCNNPartSeg, out: Path, card_fields: dict, points: int = 2048, version: str = "1.0.0") -> dict:
+def export(
+    model: torch.nn.Module, out: Path, card_fields: dict, points: int = 2048, version: str = "1.0.0", name: str = MODEL_NAME
+) -> dict:
     """Write ``out`` (TorchScript), ``out.pt2`` and the card; return the card."""
     model.eval()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -67,7 +71,7 @@ def export(model: DGCNNPartSeg, out: Path, card_fields: dict, points: int = 2048
     if max(diff_ts, diff_pt2) > EXPORT_TOLERANCE:
         raise RuntimeError(f"exported outputs differ from eager: TorchScript {diff_ts}, torch.export {diff_pt2}")
     card = {
-        "name": MODEL_NAME,
+        "name": name,
         "version": version,
         "file": out.name,
         "classes": [{"id": c.id, "name": c.name, "graspable": c.graspable_part} for c in CLASSES],
@@ -97,13 +101,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("checkpoint", type=Path)
     parser.add_argument("--out", type=Path, default=Path("weights/graspseg_dgcnn.pt"))
     parser.add_argument("--version", default="1.0.0")
+    parser.add_argument("--name", default=MODEL_NAME, help="model name in the card (baselines: e.g. graspseg-pointnet)")
     args = parser.parse_args(argv)
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
-    model = DGCNNPartSeg(k=config["k"], dropout=config.get("dropout", 0.5))
+    model = build_network(config)
     model.load_state_dict(state["model"])
     model.eval()
     fields = {
+        "architecture": config.get("architecture", "dgcnn"),
         "neighbourhood": {
             "method": config["neighbourhood"],
             "alpha": 2.0,
@@ -120,7 +126,7 @@ def main(argv: list[str] | None = None) -> None:
         },
         "dataset_seed": config["dataset_seed"],
     }
-    card = export(model, args.out, fields, version=args.version)
+    card = export(model, args.out, fields, version=args.version, name=args.name)
     print(f"wrote {args.out} sha256 {card['sha256']} and {card_path(args.out)}")
     print(f"next: graspseg-evaluate --weights {args.out} --write-card (adds the test metrics to the card)")
 

@@ -11,11 +11,9 @@ import torch
 from torch import Tensor, nn
 
 from model.classes import NUM_CLASSES, NUM_PARTS
-from model.network.edgeconv import EdgeConv, gather, knn
-
-
-def _conv1d(cin: int, cout: int) -> nn.Sequential:
-    return nn.Sequential(nn.Conv1d(cin, cout, 1, bias=False), nn.BatchNorm1d(cout), nn.LeakyReLU(0.2))
+from model.network.edgeconv import EdgeConv, knn
+from model.network.layers import conv1d_block as _conv1d
+from model.network.layers import segmentation_head
 
 
 class SpatialTransform(nn.Module):
@@ -40,7 +38,7 @@ class SpatialTransform(nn.Module):
 
     def forward(self, points: Tensor, idx: Tensor) -> Tensor:
         h = self.edge(points, idx)
-        h = self.lift(h).max(dim=-1).values
+        h = self.lift(h).amax(dim=-1)
         return self.out(self.fc(h)).view(-1, 3, 3)
 
 
@@ -57,14 +55,7 @@ class DGCNNPartSeg(nn.Module):
         self.edge3 = EdgeConv(64, [64])
         self.lift = _conv1d(192, 1024)
         self.class_embed = _conv1d(NUM_CLASSES, 64)
-        self.head = nn.Sequential(
-            _conv1d(1024 + 64 + 192, 256),
-            nn.Dropout(dropout),
-            _conv1d(256, 256),
-            nn.Dropout(dropout),
-            _conv1d(256, 128),
-            nn.Conv1d(128, NUM_PARTS, 1),
-        )
+        self.head = segmentation_head(1024 + 64 + 192, NUM_PARTS, dropout)
 
     def forward(self, points: Tensor, class_ids: Tensor, transform_idx: Tensor) -> Tensor:
         n = points.shape[2]
@@ -74,10 +65,19 @@ class DGCNNPartSeg(nn.Module):
         x2 = self.edge2(x1, knn(x1, self.k))
         x3 = self.edge3(x2, knn(x2, self.k))
         local = torch.cat([x1, x2, x3], dim=1)
-        global_feat = self.lift(local).max(dim=-1, keepdim=True).values
+        global_feat = self.lift(local).amax(dim=-1, keepdim=True)
         one_hot = nn.functional.one_hot(class_ids.long(), self.num_classes).to(points.dtype).unsqueeze(2)
-        joined = torch.cat([global_feat, self.class_embed(one_hot)], dim=1).expand(-1, -1, n)
-        return self.head(torch.cat([joined, local], dim=1))
+        joined = torch.cat([global_feat, self.class_embed(one_hot)], dim=1)  # (B, 1088, 1), the same for every point
+        if self.training:
+            return self.head(torch.cat([joined.expand(-1, -1, n), local], dim=1))
+        # The head's first layer over [joined, local] splits into W_j joined + W_l local: the
+        # 1,088 shape-wide channels are multiplied once per shape instead of once per point.
+        first = self.head[0]
+        w, b = first.folded()
+        split = joined.shape[1]
+        h = torch.baddbmm(torch.matmul(w[:, :split], joined) + b, w[:, split:].unsqueeze(0).expand(local.shape[0], -1, -1), local)
+        h = first[2](h)
+        return self.head[5](self.head[4](self.head[3](self.head[2](self.head[1](h)))))
 
 
 def class_part_scores(scores: Tensor, class_ids: Tensor) -> Tensor:
@@ -92,4 +92,4 @@ def class_part_scores(scores: Tensor, class_ids: Tensor) -> Tensor:
     return torch.gather(scores, 1, idx)
 
 
-__all__ = ["DGCNNPartSeg", "SpatialTransform", "class_part_scores", "gather"]
+__all__ = ["DGCNNPartSeg", "SpatialTransform", "class_part_scores"]

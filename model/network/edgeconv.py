@@ -1,10 +1,21 @@
 """Graph building blocks of DGCNN: k-NN in feature space, neighbour gathering, EdgeConv.
 
-EdgeConv's first layer is applied to the edge feature [x_j - x_i, x_i]. Because it is linear,
-W [x_j - x_i, x_i] = W_a x_j + (W_b - W_a) x_i: we project every point once and gather the
-projections, instead of materialising a (2C, N, k) edge tensor and multiplying it. The weights
-keep the reference layout (one 1x1 conv over 2C channels), so checkpoints are interchangeable
-with the textbook implementation, which ``reference_edge_features`` keeps for the tests.
+Written for a two-core CPU, where the textbook DGCNN spends most of its time moving memory
+rather than multiplying (see reports/performance.md, produced by bench/performance.py):
+
+- EdgeConv's first layer is linear in the edge feature [x_j - x_i, x_i], so
+  W [x_j - x_i, x_i] = W_a x_j + (W_b - W_a) x_i: every point is projected once and the
+  projections are gathered, instead of materialising and multiplying a (2C, N, k) tensor.
+  In eval mode the batch norm after it is folded into the two projections as well.
+- Edge tensors are laid out (B, C, k, N), neighbour-major, so the max over neighbours is an
+  element-wise max of k contiguous slices (``amax``, which also skips the arg-max indices).
+- k-NN ranks j by 2 x_i.x_j - |x_j|^2 (the -|x_i|^2 term is the same along a row) in one
+  fused ``baddbmm``. (A two-stage top-k over 32-wide blocks measured no faster than one
+  ``topk``, so it is not used.)
+
+The weights keep the reference layout (one 1x1 conv over 2C channels), so checkpoints are
+interchangeable with the textbook implementation, which ``forward_reference`` and
+``reference_knn`` keep for the tests and the benchmark.
 """
 
 from __future__ import annotations
@@ -12,28 +23,41 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from model.network.layers import PointwiseBlock, run_reference
+
 
 def knn(x: Tensor, k: int) -> Tensor:
-    """(B, C, N) features -> (B, N, k) indices of the k nearest, self included (top-k, no sort)."""
-    inner = torch.matmul(x.transpose(2, 1), x)
-    sq = (x * x).sum(dim=1, keepdim=True)
-    neg_dist = 2.0 * inner - sq - sq.transpose(2, 1)
-    return neg_dist.topk(k=k, dim=-1).indices
+    """(B, C, N) features -> (B, N, k) indices of the k nearest, self first."""
+    sq = (x * x).sum(dim=1, keepdim=True)  # (B, 1, N)
+    score = torch.baddbmm(sq, x.transpose(2, 1), x, beta=-1.0, alpha=2.0)  # 2 x_i.x_j - |x_j|^2
+    return score.topk(k, dim=-1).indices
 
 
 def gather(x: Tensor, idx: Tensor) -> Tensor:
-    """(B, C, N) and (B, N, k) -> (B, C, N, k): the features of each point's neighbours."""
+    """(B, C, N) and (B, N, k) -> (B, C, k, N): each point's neighbours' features, neighbour-major."""
     b, c, n = x.shape
     k = idx.shape[2]
-    flat = idx.reshape(b, 1, n * k).expand(b, c, n * k)
-    return torch.gather(x, 2, flat).reshape(b, c, n, k)
+    flat = idx.transpose(1, 2).reshape(b, 1, k * n).expand(b, c, k * n)
+    return torch.gather(x, 2, flat).view(b, c, k, n)
+
+
+def reference_knn(x: Tensor, k: int) -> Tensor:
+    """k-NN as the DGCNN reference code computes it: full pairwise distances, one top-k."""
+    inner = -2.0 * torch.matmul(x.transpose(2, 1), x)
+    xx = (x * x).sum(dim=1, keepdim=True)
+    return (-xx - inner - xx.transpose(2, 1)).topk(k=k, dim=-1).indices
 
 
 def reference_edge_features(x: Tensor, idx: Tensor) -> Tensor:
-    """The textbook edge tensor [x_j - x_i, x_i] of shape (B, 2C, N, k)."""
-    neighbours = gather(x, idx)
-    centre = x.unsqueeze(3).expand_as(neighbours)
-    return torch.cat([neighbours - centre, centre], dim=1)
+    """The textbook edge tensor [x_j - x_i, x_i] of shape (B, 2C, N, k), built as the reference
+    code builds it: flat row indexing of point-major features, then a permuted copy."""
+    b, c, n = x.shape
+    k = idx.shape[2]
+    flat = (idx + torch.arange(b).view(-1, 1, 1) * n).view(-1)
+    points = x.transpose(2, 1).contiguous()
+    neighbours = points.view(b * n, c)[flat, :].view(b, n, k, c)
+    centre = points.view(b, n, 1, c).repeat(1, 1, k, 1)
+    return torch.cat([neighbours - centre, centre], dim=3).permute(0, 3, 1, 2).contiguous()
 
 
 class EdgeConv(nn.Module):
@@ -43,26 +67,33 @@ class EdgeConv(nn.Module):
         super().__init__()
         self.first = nn.Conv2d(2 * in_channels, channels[0], kernel_size=1, bias=False)
         self.first_bn = nn.BatchNorm2d(channels[0])
-        layers: list[nn.Module] = []
-        prev = channels[0]
-        for ch in channels[1:]:
-            layers += [nn.Conv2d(prev, ch, kernel_size=1, bias=False), nn.BatchNorm2d(ch), nn.LeakyReLU(0.2)]
-            prev = ch
-        self.rest = nn.Sequential(*layers)
+        if len(channels) > 2:
+            raise ValueError("EdgeConv here has one or two layers (all DGCNN blocks do)")
+        # stored as ``rest`` (a Sequential of conv, bn, act) for the reference checkpoint layout
+        self.rest: nn.Module = PointwiseBlock(channels[0], channels[1], dims=2) if len(channels) == 2 else nn.Identity()
         self.in_channels = in_channels
+        self.single_layer = len(channels) == 1
 
     def forward(self, x: Tensor, idx: Tensor) -> Tensor:
         w = self.first.weight.squeeze(3).squeeze(2)
         w_neighbour = w[:, : self.in_channels]
         w_centre = w[:, self.in_channels :] - w_neighbour
-        proj_neighbour = torch.matmul(w_neighbour, x)  # (B, C', N)
-        proj_centre = torch.matmul(w_centre, x)
-        edge = gather(proj_neighbour, idx) + proj_centre.unsqueeze(3)
-        h = nn.functional.leaky_relu(self.first_bn(edge), 0.2)
-        h = self.rest(h)
-        return h.max(dim=-1).values
+        if self.training:
+            edge = gather(torch.matmul(w_neighbour, x), idx) + torch.matmul(w_centre, x).unsqueeze(2)
+            h = nn.functional.leaky_relu(self.first_bn(edge), 0.2)
+            return self.rest(h).amax(dim=2)
+        bn = self.first_bn
+        scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+        shift = (bn.bias - bn.running_mean * scale).unsqueeze(1)
+        proj_neighbour = torch.matmul(w_neighbour * scale.unsqueeze(1), x)  # (B, C', N)
+        proj_centre = torch.matmul(w_centre * scale.unsqueeze(1), x).add_(shift)
+        if self.single_layer:
+            # LeakyReLU is increasing, so the max over neighbours can be taken before it.
+            return nn.functional.leaky_relu(gather(proj_neighbour, idx).amax(dim=2).add_(proj_centre), 0.2, inplace=True)
+        h = nn.functional.leaky_relu(gather(proj_neighbour, idx).add_(proj_centre.unsqueeze(2)), 0.2, inplace=True)
+        return self.rest(h).amax(dim=2)
 
     def forward_reference(self, x: Tensor, idx: Tensor) -> Tensor:
         """The same layer computed on the materialised edge tensor (tests and benchmarks)."""
         h = nn.functional.leaky_relu(self.first_bn(self.first(reference_edge_features(x, idx))), 0.2)
-        return self.rest(h).max(dim=-1).values
+        return run_reference(self.rest, h).max(dim=-1)[0]

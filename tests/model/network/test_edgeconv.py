@@ -1,6 +1,6 @@
 import torch
 
-from model.network.edgeconv import EdgeConv, gather, knn, reference_edge_features
+from model.network.edgeconv import EdgeConv, gather, knn, reference_edge_features, reference_knn
 
 
 def test_knn_includes_self_and_matches_brute_force():
@@ -12,27 +12,39 @@ def test_knn_includes_self_and_matches_brute_force():
     d = torch.cdist(x.transpose(1, 2), x.transpose(1, 2))
     brute = d.topk(8, dim=-1, largest=False).indices
     assert torch.equal(idx.sort(-1).values, brute.sort(-1).values)
+    assert torch.equal(reference_knn(x, 8).sort(-1).values, brute.sort(-1).values)
 
 
-def test_gather_and_reference_edges():
+def test_gather_is_neighbour_major_and_reference_edges_are_textbook():
     x = torch.arange(12.0).view(1, 2, 6)
     idx = torch.tensor([[[1, 2]] * 6])
     g = gather(x, idx)
-    assert g.shape == (1, 2, 6, 2) and g[0, 1, 0].tolist() == [7.0, 8.0]
+    assert g.shape == (1, 2, 2, 6) and g[0, 1, :, 0].tolist() == [7.0, 8.0]
     e = reference_edge_features(x, idx)
-    assert e.shape == (1, 4, 6, 2) and e[0, 2, 3].tolist() == [3.0, 3.0]
+    assert e.shape == (1, 4, 6, 2)
+    assert e[0, 2, 3].tolist() == [3.0, 3.0]  # centre channel: x_i
+    assert e[0, 0, 3].tolist() == [1.0 - 3.0, 2.0 - 3.0]  # neighbour channel: x_j - x_i
 
 
-def test_decomposed_edgeconv_equals_materialised_edges():
+def _warmed(cin, chans):
+    layer = EdgeConv(cin, chans)
+    layer.train()
+    with torch.no_grad():  # give the batch norms non-trivial statistics
+        for _ in range(3):
+            x = torch.randn(4, cin, 128) * 2 + 0.5
+            layer(x, knn(x, 20))
+    return layer
+
+
+def test_fast_edgeconv_equals_materialised_edges_in_eval_and_training():
     torch.manual_seed(0)
-    for cin, chans in ((3, [64, 64]), (64, [64])):
-        layer = EdgeConv(cin, chans)
-        layer.train()
-        with torch.no_grad():  # warm the batch-norm statistics, then compare in eval mode
-            layer(torch.randn(4, cin, 128), knn(torch.randn(4, cin, 128), 20))
-        layer.eval()
+    for cin, chans in ((3, [64, 128]), (64, [64, 64]), (64, [64])):
+        layer = _warmed(cin, chans)
         x = torch.randn(2, cin, 256)
         idx = knn(x, 20)
+        layer.eval()
         fast, ref = layer(x, idx), layer.forward_reference(x, idx)
         assert fast.shape == (2, chans[-1], 256)
         assert (fast - ref).abs().max() < 1e-4
+        layer.train()  # batch statistics over the same edges, in either layout
+        assert (layer(x, idx) - layer.forward_reference(x, idx)).abs().max() < 1e-4
