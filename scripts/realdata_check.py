@@ -16,29 +16,15 @@ from pathlib import Path
 import numpy as np
 
 from model.classes import resolve_class
+from model.data.realdata import DEFAULT_ROOT, iter_objects, up_axis
 from model.inference import Segmenter
 from model.metrics import object_iou
-
-FILES = {"mug": "mug_point_cloud_models_and_grasp_affordance.uint8.npz", "knife": "knife_point_cloud_models_and_grasp_affordance.uint8.npz"}
-
-
-def voxels_to_points(grid: np.ndarray, grasp: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Occupied voxel centres jittered inside their voxel, labelled by the affordance grid."""
-    idx = np.argwhere(grid > 0)
-    points = idx + rng.uniform(-0.5, 0.5, idx.shape)
-    return points.astype(np.float32), grasp[tuple(idx.T)].astype(np.uint8)
-
-
-def up_axis(points: np.ndarray, axis: int) -> np.ndarray:
-    """Reorder axes so that grid axis ``axis`` becomes z."""
-    order = [a for a in range(3) if a != axis] + [axis]
-    return points[:, order]
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=Path, default=Path("weights/graspseg_dgcnn.pt"))
-    parser.add_argument("--root", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "realdata")
+    parser.add_argument("--root", type=Path, default=DEFAULT_ROOT)
     args = parser.parse_args(argv)
     folder = args.root / "grasp-voxels"
     if not folder.exists():
@@ -48,16 +34,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"weights {args.weights} sha256 {segmenter.card['sha256']}")
     print("| class | objects | up axis | mIoU | graspable IoU | floor (nothing graspable) |")
     print("|---|---|---|---|---|---|")
-    for name, file in FILES.items():
-        with np.load(folder / file) as z:
-            grids = z[f"{name}_point_cloud_models"]
-            grasps = z[f"{name}_point_cloud_grasp_affordance"]
+    objects = list(iter_objects(args.root))
+    for name in dict.fromkeys(n for n, _, _ in objects):
         cls = resolve_class(name)
         for axis in range(3):
-            rng = np.random.default_rng(0)
             ious, gious, floors = [], [], []
-            for grid, grasp in zip(grids, grasps):
-                pts, lab = voxels_to_points(grid, grasp, rng)
+            for _, pts, lab in (o for o in objects if o[0] == name):
                 seg = segmenter.segment(up_axis(pts, axis), cls.id)
                 iou = object_iou(seg.labels, lab)
                 ious.append(iou.mean)

@@ -10,12 +10,22 @@ import json
 from pathlib import Path
 
 from model.classes import class_names
-from model.data.dataset import VARIANTS, load_split
+from model.data.dataset import VARIANTS, Split, load_split
 from model.evaluation.predict import Network, predict_graspable, score
 from model.metrics import SegmentationScores
 from model.training.data import cached_subsets, take_subsets
 
 EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
+
+
+def evaluate_split(
+    network: Network, k: int, method: str, split: Split, name: str, cache_dir: Path, points: int | None = None
+) -> SegmentationScores:
+    """Scores of one network on one split; neighbourhoods are cached under ``cache_dir`` by ``name``."""
+    cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
+    pts, labels = take_subsets(split, cache)
+    probs = predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0])
+    return score(probs, labels, split.class_ids)
 
 
 def evaluate_sets(
@@ -28,13 +38,8 @@ def evaluate_sets(
     out = {}
     for name in sets:
         path = data_dir / f"{name}.npz"
-        if not path.exists():
-            continue
-        split = load_split(path)
-        cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, data_dir / "cache")
-        pts, labels = take_subsets(split, cache)
-        probs = predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0])
-        out[name] = score(probs, labels, split.class_ids)
+        if path.exists():
+            out[name] = evaluate_split(network, k, method, load_split(path), name, data_dir / "cache", points)
     return out
 
 

@@ -23,7 +23,8 @@ from tqdm import tqdm
 from model.classes import class_names
 from model.data.dataset import load_split
 from model.evaluation.predict import predict_graspable, score
-from model.network.dgcnn import DGCNNPartSeg, class_part_scores
+from model.network.build import build_network
+from model.network.dgcnn import class_part_scores
 from model.training.data import batches, cached_subsets, take_subsets
 from model.training.loss import class_loss_weights, weighted_part_loss
 
@@ -93,7 +94,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
     weights = torch.tensor(weights_np, dtype=torch.float32) if config["weighted_loss"] else None
     total_epochs = sum(p["epochs"] for p in config["phases"])
 
-    model = DGCNNPartSeg(k=k, dropout=config.get("dropout", 0.5))
+    model = build_network(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=config["lr"], weight_decay=config.get("weight_decay", 0.0))
     start_epoch, best, elapsed = 0, -1.0, 0.0
     rng = np.random.default_rng(config["seed"])
@@ -179,7 +180,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Train the DGCNN part-segmentation network.")
+    parser = argparse.ArgumentParser(description="Train a part-segmentation network (DGCNN or a baseline) from a config file.")
     parser.add_argument("config", type=Path)
     parser.add_argument("--out", type=Path, default=Path("runs"))
     parser.add_argument("--data", type=Path, default=Path("data"))
