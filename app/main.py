@@ -15,6 +15,7 @@ from app.middleware import BodyLimit, RequestMetrics
 from app.routes import router
 from app.settings import Settings
 from app.state import ServiceState
+from model.batching import MicroBatcher
 from model.inference import Segmenter
 
 log = logging.getLogger("graspseg")
@@ -29,6 +30,9 @@ def load_model(state: ServiceState) -> None:
     warm = rng.normal(size=(segmenter.points, 3)).astype(np.float32)
     for _ in range(WARMUP_RUNS):  # TorchScript's profiling executor optimises over the first calls
         segmenter.segment(warm, 0)
+    if state.settings.batch_max > 1:
+        segmenter.forward = MicroBatcher(segmenter.network, state.settings.batch_max, state.settings.batch_wait_ms)
+        log.info("micro-batching on: up to %d clouds, %.1f ms wait", state.settings.batch_max, state.settings.batch_wait_ms)
     state.segmenter = segmenter
     state.ready = True
     log.info("model %s %s ready (sha256 %s)", segmenter.card["name"], segmenter.card["version"], segmenter.card["sha256"])
@@ -46,6 +50,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         await anyio.to_thread.run_sync(load_model, state)
         yield
         state.ready = False
+        if state.segmenter is not None and isinstance(state.segmenter.forward, MicroBatcher):
+            state.segmenter.forward.close()
 
     app = FastAPI(
         title="graspseg",

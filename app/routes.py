@@ -11,7 +11,7 @@ from fastapi.responses import PlainTextResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from app.errors import ApiError
-from app.schemas import ClassInfo, ErrorResponse, IoU, ModelRef, SegmentResponse, Status, Timings
+from app.schemas import ClassInfo, ErrorResponse, SegmentResponse, Status, segment_response
 from app.state import ServiceState
 from model.classes import CLASSES, UnknownClassError, resolve_class
 from model.io.errors import PointCloudError
@@ -161,17 +161,4 @@ async def segment(
             media_type="application/octet-stream",
             headers={"Content-Disposition": 'attachment; filename="segmented.ply"'},
         )
-    card = state.segmenter.card
-    return SegmentResponse(
-        class_id=cls.id,
-        class_name=cls.name,
-        num_points=len(seg.labels),
-        labels=seg.labels.tolist(),
-        graspable_probability=[round(float(p), 4) for p in seg.probability],
-        graspable_fraction=float(seg.labels.mean()),
-        iou=IoU(graspable=result.iou.graspable, non_graspable=result.iou.non_graspable, mean=result.iou.mean) if result.iou else None,
-        timings_ms=Timings(parse=result.timings_ms["parse"], mesh=result.timings_ms["mesh"], model=result.timings_ms["model"], total=total),
-        model=ModelRef(name=card["name"], version=card["version"], sha256=card["sha256"]),
-        neighbourhood=seg.neighbourhood,
-        warnings=[seg.fallback_reason] if seg.fallback_reason else [],
-    )
+    return segment_response(result, cls, state.segmenter.card, total)

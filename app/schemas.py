@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydantic import BaseModel, Field
+
+from model.classes import ObjectClass
+from model.pipeline import RequestResult
 
 
 class IoU(BaseModel):
@@ -75,3 +79,24 @@ class ClassInfo(BaseModel):
     graspable: str
     non_graspable: str
     part_ids: list[int]
+
+
+def segment_response(result: RequestResult, cls: ObjectClass, card: dict, total_ms: float) -> SegmentResponse:
+    """The JSON answer for one segmented upload (numpy does the per-point rounding: for 200,000
+    points a Python loop over them cost more than the network)."""
+    seg = result.segmentation
+    return SegmentResponse(
+        class_id=cls.id,
+        class_name=cls.name,
+        num_points=len(seg.labels),
+        labels=seg.labels.tolist(),
+        graspable_probability=np.round(seg.probability.astype(np.float64), 4).tolist(),
+        graspable_fraction=float(seg.labels.mean()),
+        iou=IoU(graspable=result.iou.graspable, non_graspable=result.iou.non_graspable, mean=result.iou.mean) if result.iou else None,
+        timings_ms=Timings(
+            parse=result.timings_ms["parse"], mesh=result.timings_ms["mesh"], model=result.timings_ms["model"], total=total_ms
+        ),
+        model=ModelRef(name=card["name"], version=card["version"], sha256=card["sha256"]),
+        neighbourhood=seg.neighbourhood,
+        warnings=[seg.fallback_reason] if seg.fallback_reason else [],
+    )

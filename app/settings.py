@@ -23,4 +23,7 @@ class Settings(BaseSettings):
     max_concurrency: int = Field(1, description="inferences run at the same time")
     max_queue: int = Field(16, description="requests waiting for inference before new ones get 503")
     retry_after_s: int = Field(1, description="Retry-After sent with 503 when the queue is full")
+    batch_max: int = Field(1, description="micro-batching: most clouds joined into one forward (1 = off; needs max_concurrency > 1)")
+    batch_wait_ms: float = Field(0.0, description="micro-batching: ms the first cloud waits for others (0 = join only those queued)")
+    malloc_arenas: int = Field(2, description="glibc malloc arenas (0 = glibc's default); keeps memory flat under load")
     api_key: str | None = Field(None, description="when set, /segment and /model require it")

@@ -5,7 +5,8 @@
 
 Checks: no crash, no 5xx, every good answer identical to the same input's answer at rest
 (determinism under concurrency), every bad upload its documented 4xx, and the server's memory
-flat across the run (first and last RSS). Bounded in time and count; loopback only.
+flat across the run: RSS sampled twice a second, reported as first, last, peak, growth over
+the second half and a fitted slope in MB per minute. Bounded in time and count; loopback only.
 """
 
 from __future__ import annotations
@@ -59,6 +60,31 @@ def _post(client: httpx.Client, base: str, data: bytes, class_id: str) -> httpx.
     return client.post(f"{base}/segment", data={"class_id": class_id}, files={"file": ("upload", data)}, timeout=120)
 
 
+def rss_trend(samples: list[tuple[float, float]]) -> dict:
+    """First, last and peak RSS, the growth over the second half of the run, and the slope of a
+    least-squares line through all samples (MB per minute): memory that only warms up flattens
+    out in the second half, a leak keeps its slope."""
+    if len(samples) < 4:
+        return {
+            "rss_first_mb": None,
+            "rss_last_mb": None,
+            "rss_peak_mb": None,
+            "rss_second_half_growth_mb": None,
+            "rss_slope_mb_per_min": None,
+        }
+    t = np.array([s[0] for s in samples])
+    mb = np.array([s[1] for s in samples])
+    half = len(mb) // 2
+    return {
+        "rss_first_mb": round(float(mb[0]), 1),
+        "rss_last_mb": round(float(mb[-1]), 1),
+        "rss_peak_mb": round(float(mb.max()), 1),
+        "rss_second_half_growth_mb": round(float(mb[-1] - mb[half]), 1),
+        "rss_slope_mb_per_min": round(float(np.polyfit(t, mb, 1)[0] * 60), 1),
+        "rss_samples": len(mb),
+    }
+
+
 def run_soak(
     base: str, seconds: float, concurrency: int, max_requests: int, server_pid: int | None = None, warmup_seconds: float = 5.0
 ) -> dict:
@@ -67,10 +93,21 @@ def run_soak(
     with httpx.Client() as client:
         reference = {name: _post(client, base, data, cls).json()["labels"] for name, (data, cls) in good.items()}
     _phase(base, warmup_seconds, concurrency, max_requests, good, bad, reference)
-    rss_first = rss_kb(server_pid) if server_pid else None
+    samples: list[tuple[float, float]] = []
+    done = threading.Event()
+
+    def sample_rss() -> None:  # the memory trend, not just two end points
+        t0 = time.monotonic()
+        while server_pid and not done.is_set():
+            samples.append((time.monotonic() - t0, rss_kb(server_pid) / 1024))
+            done.wait(0.5)
+
+    sampler = threading.Thread(target=sample_rss, daemon=True)
+    sampler.start()
     report = _phase(base, seconds, concurrency, max_requests, good, bad, reference)
-    report["rss_first_mb"] = round(rss_first / 1024, 1) if rss_first else None
-    report["rss_last_mb"] = round(rss_kb(server_pid) / 1024, 1) if server_pid else None
+    done.set()
+    sampler.join()
+    report.update(rss_trend(samples))
     report["warmup_seconds"] = warmup_seconds
     return report
 
@@ -136,8 +173,9 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(weights: Path | None, port: int) -> subprocess.Popen:
-    env = {**os.environ, "GRASPSEG_PORT": str(port)}
+def start_server(weights: Path | None, port: int, settings: dict[str, str] | None = None) -> subprocess.Popen:
+    """``python -m app`` on loopback, returned once /readyz answers 200; ``settings`` are extra env vars."""
+    env = {**os.environ, "GRASPSEG_PORT": str(port), **(settings or {})}
     if weights:
         env["GRASPSEG_WEIGHTS"] = str(weights)
     proc = subprocess.Popen([sys.executable, "-m", "app"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

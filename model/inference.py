@@ -32,6 +32,8 @@ class Segmenter:
 
     def __init__(self, network: torch.nn.Module, card: dict) -> None:
         self.network = network
+        # what runs the network: the network itself, or a MicroBatcher around it
+        self.forward = network
         self.card = card
         self.points = int(card["points"])
         self.k = int(card["k"])
@@ -56,7 +58,7 @@ class Segmenter:
         pts = torch.from_numpy(unit).T.unsqueeze(0).contiguous()
         cls = torch.tensor([class_id], dtype=torch.long)
         nbr = torch.from_numpy(nb.indices).unsqueeze(0)
-        scores = class_part_scores(self.network(pts, cls, nbr), cls)
+        scores = class_part_scores(self.forward(pts, cls, nbr), cls)
         prob_sampled = torch.softmax(scores, dim=1)[0, 1].numpy()
         t3 = time.perf_counter()
         if len(points) == self.points and np.array_equal(idx, np.arange(self.points)):

@@ -1,0 +1,305 @@
+"""Performance benchmark: stage timings, the network against the textbook DGCNN, and HTTP load.
+
+    python bench/performance.py [--repeats 20] [--out reports/performance.md]   (make bench)
+
+Not a test: it needs a quiet machine and a few minutes. The HTTP part drives a real uvicorn
+server on loopback with ``hey`` (Debian's package: ``apt-get install hey``) at concurrency 1,
+4 and 16 for a fixed count of requests, once per server configuration, and reads the server's
+peak memory (VmHWM) from /proc. Every figure is a median (and p95) over repeated runs after
+warm-up, measured in this one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from soak import free_port, rss_kb, start_server  # noqa: E402
+
+from app.schemas import segment_response  # noqa: E402
+from model.classes import resolve_class  # noqa: E402
+from model.data.generate import sample_shape  # noqa: E402
+from model.geometry.neighbourhood import neighbourhood  # noqa: E402
+from model.geometry.normalize import normalize_points, to_network_frame  # noqa: E402
+from model.inference import Segmenter  # noqa: E402
+from model.io.pointcloud import write_ply  # noqa: E402
+from model.network.build import build_network  # noqa: E402
+from model.network.reference import reference_forward  # noqa: E402
+from model.pipeline import segment_upload  # noqa: E402
+from model.weights import DEFAULT_WEIGHTS, load_torchscript  # noqa: E402
+
+SIZES = (2048, 20_000, 200_000)
+LEVELS = ((1, 30), (4, 60), (16, 120))  # (concurrency, requests)
+SERVER_CONFIGS = {
+    "default: 1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
+    "4 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "1"},
+    "4 at a time, micro-batching up to 4 (0 ms wait)": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "4"},
+}
+
+
+def timed(fn, repeats: int, warmup: int = 3) -> tuple[float, float, object]:
+    """Median and p95 in ms of ``fn()`` after warm-up, and its last result."""
+    out = None
+    for _ in range(warmup):
+        out = fn()
+    samples = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        samples.append(1000 * (time.perf_counter() - t))
+    return float(np.median(samples)), float(np.percentile(samples, 95)), out
+
+
+def machine() -> str:
+    info = torch.__config__.parallel_info().splitlines()
+    threads = next((line.strip() for line in info if "intra-op" in line.lower()), "")
+    cpuinfo = Path("/proc/cpuinfo").read_text().splitlines()
+    cpu = next((line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")), "?")
+    system = f"{platform.system()} {platform.machine()}, Python {platform.python_version()}"
+    return f"{os.cpu_count()} cores ({cpu}), {system}, torch {torch.__version__} ({threads})"
+
+
+def test_cloud(points: int, seed: int = 7) -> np.ndarray:
+    """A generated mug of ``points`` points: the request path's input at each upload size."""
+    return sample_shape(resolve_class("mug").id, seed, count=points).points.astype(np.float32)
+
+
+def forward_section(weights: Path, repeats: int) -> tuple[list[str], float]:
+    """Shipped TorchScript against the textbook eager forward on the same weights and input."""
+    scripted, card = load_torchscript(weights)
+    eager = build_network({"k": card["k"], "architecture": card.get("architecture", "dgcnn")})
+    program = torch.export.load(str(weights.with_suffix(".pt2")))
+    eager.load_state_dict(program.state_dict, strict=False)
+    eager.eval()
+    unit = to_network_frame(normalize_points(test_cloud(card["points"]))[0])
+    nb = neighbourhood(unit, card["k"], card["neighbourhood"]["method"])
+    inputs = (torch.from_numpy(unit).T.unsqueeze(0).contiguous(), torch.tensor([4]), torch.from_numpy(nb.indices).unsqueeze(0))
+    with torch.no_grad():
+        ref_med, ref_p95, ref = timed(lambda: reference_forward(eager, *inputs), repeats)
+    with torch.inference_mode():
+        eager_med, eager_p95, fast = timed(lambda: eager(*inputs), repeats)
+        ts_med, ts_p95, served = timed(lambda: scripted(*inputs), repeats)
+    rows = [
+        ("textbook eager reference (materialised edges, no_grad)", ref_med, ref_p95, 0.0),
+        ("this repo's eager network (inference_mode)", eager_med, eager_p95, float((fast - ref).abs().max())),
+        ("shipped frozen TorchScript (what the service runs)", ts_med, ts_p95, float((served - ref).abs().max())),
+    ]
+    lines = [
+        f"One {card['points']}-point mug, batch 1, {torch.get_num_threads()} threads, {repeats} runs after 3 warm-ups; "
+        f"weights `{weights.name}` sha256 `{card['sha256'][:16]}…`.",
+        "",
+        "| forward | median ms | p95 ms | speed-up vs reference | max abs score difference vs reference |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [f"| {name} | {med:.1f} | {p95:.1f} | {ref_med / med:.2f}x | {diff:.2e} |" for name, med, p95, diff in rows]
+    return lines, ts_med
+
+
+def stages_section(weights: Path, repeats: int) -> tuple[list[str], dict[int, dict[str, float]]]:
+    """Every stage of one request without HTTP, at three upload sizes."""
+    segmenter = Segmenter.from_file(weights)
+    cls = resolve_class("mug")
+    lines = [
+        "| points uploaded | parse | resample | mesh neighbourhoods | network forward | carry-back | serialise JSON | total |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    medians: dict[int, dict[str, float]] = {}
+    for n in SIZES:
+        data = write_ply(test_cloud(n), None)
+        samples: dict[str, list[float]] = {s: [] for s in ("parse", "resample", "mesh", "model", "carry_back", "serialise", "total")}
+        runs = repeats if n < 100_000 else max(5, repeats // 4)
+        for i in range(runs + 2):
+            t0 = time.perf_counter()
+            result = segment_upload(segmenter, cls, data, "upload.ply", max_points=500_000)
+            t1 = time.perf_counter()
+            segment_response(result, cls, segmenter.card, 1000 * (t1 - t0)).model_dump_json()
+            t2 = time.perf_counter()
+            if i < 2:
+                continue  # warm-up
+            for s in ("parse", "resample", "mesh", "model", "carry_back"):
+                samples[s].append(result.timings_ms[s])
+            samples["serialise"].append(1000 * (t2 - t1))
+            samples["total"].append(1000 * (t2 - t0))
+        med = {s: float(np.median(v)) for s, v in samples.items()}
+        p95 = {s: float(np.percentile(v, 95)) for s, v in samples.items()}
+        medians[n] = med
+        cells = " | ".join(f"{med[s]:.1f} ({p95[s]:.1f})" for s in samples)
+        lines.append(f"| {n:,} | {cells} |")
+    lines += [
+        "",
+        "Median ms (p95 in brackets). Mesh and forward always run on 2,048 resampled points; "
+        "carry-back maps labels back to every uploaded point.",
+    ]
+    return lines, medians
+
+
+def multipart_body(path: Path) -> tuple[Path, str]:
+    boundary = "graspsegbenchboundary"
+    cloud = io.BytesIO()
+    np.save(cloud, test_cloud(2048))
+    body = (
+        (
+            f'--{boundary}\r\nContent-Disposition: form-data; name="class_id"\r\n\r\nmug\r\n'
+            f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="mug.npy"\r\n'
+            "Content-Type: application/octet-stream\r\n\r\n"
+        ).encode()
+        + cloud.getvalue()
+        + f"\r\n--{boundary}--\r\n".encode()
+    )
+    path.write_bytes(body)
+    return path, f"multipart/form-data; boundary={boundary}"
+
+
+def hey_run(url: str, body: Path, content_type: str, concurrency: int, requests: int) -> dict:
+    out = subprocess.run(
+        [
+            "hey",
+            "-n",
+            str(requests),
+            "-c",
+            str(concurrency),
+            "-m",
+            "POST",
+            "-T",
+            content_type,
+            "-D",
+            str(body),
+            "-t",
+            "120",
+            "-o",
+            "csv",
+            url,
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    rows = list(csv.DictReader(io.StringIO(out)))
+    latency = np.array([1000 * float(r["response-time"]) for r in rows])
+    ends = [float(r["offset"]) + float(r["response-time"]) for r in rows]
+    wall = max(ends) - min(float(r["offset"]) for r in rows)
+    errors = sum(1 for r in rows if r["status-code"] != "200")
+    return {
+        "requests": len(rows),
+        "throughput": len(rows) / wall,
+        "p50": float(np.percentile(latency, 50)),
+        "p95": float(np.percentile(latency, 95)),
+        "p99": float(np.percentile(latency, 99)),
+        "errors": errors + (requests - len(rows)),
+    }
+
+
+def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
+    if shutil.which("hey") is None:
+        return ["Skipped: `hey` is not installed (`apt-get install hey`)."], {}
+    lines = [
+        "| server configuration | concurrency | requests | throughput req/s | p50 ms | p95 ms | p99 ms | errors | server peak RSS MB |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    results: dict[str, dict[int, dict]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        body, content_type = multipart_body(Path(tmp) / "body")
+        for name, settings in SERVER_CONFIGS.items():
+            port = free_port()
+            proc = start_server(weights, port, {**settings, "GRASPSEG_MAX_QUEUE": "64"})
+            url = f"http://127.0.0.1:{port}/segment"
+            try:
+                hey_run(url, body, content_type, 2, 10)  # warm-up
+                results[name] = {}
+                for concurrency, requests in LEVELS:
+                    r = hey_run(url, body, content_type, concurrency, requests)
+                    r["peak_rss_mb"] = peak_rss_mb(proc.pid)
+                    results[name][concurrency] = r
+                    lines.append(
+                        f"| {name} | {concurrency} | {r['requests']} | {r['throughput']:.2f} | {r['p50']:.0f} | {r['p95']:.0f} "
+                        f"| {r['p99']:.0f} | {r['errors']} | {r['peak_rss_mb']:.0f} |"
+                    )
+            finally:
+                proc.terminate()
+                proc.wait(60)
+    return lines, results
+
+
+def peak_rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return rss_kb(pid) / 1024
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--out", type=Path, default=ROOT / "reports" / "performance.md")
+    parser.add_argument("--no-http", action="store_true", help="skip the HTTP load part")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(2)
+    started = time.perf_counter()
+    fwd_lines, _ = forward_section(args.weights, args.repeats)
+    print("\n".join(fwd_lines), flush=True)
+    stage_lines, stages = stages_section(args.weights, args.repeats)
+    print("\n".join(stage_lines), flush=True)
+    http_lines, http = ([], {}) if args.no_http else http_section(args.weights)
+    print("\n".join(http_lines), flush=True)
+    s2048 = stages[2048]
+    budget = s2048["mesh"] + s2048["model"]
+    checks = ["- Network forward: see the speed-up column above (target: at least 3x the reference, scores within 1e-4)."]
+    default = next(iter(http.values()), None)
+    if default:
+        p50 = default[1]["p50"]
+        checks.append(
+            f"- End to end at concurrency 1: p50 {p50:.0f} ms = {p50 / budget:.2f}x the mesh + forward time of the same run "
+            f"({s2048['mesh']:.0f} + {s2048['model']:.0f} = {budget:.0f} ms; target at most 1.25x)."
+        )
+        errors16 = {name: r[16]["errors"] for name, r in http.items()}
+        checks.append(f"- Errors at concurrency 16: {json.dumps(errors16)}.")
+    text = [
+        "# Performance",
+        "",
+        f"Produced by `python bench/performance.py` (`make bench`) in {time.perf_counter() - started:.0f} s on {machine()}, "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Rerun it on a quiet machine to regenerate every number.",
+        "",
+        "## Network forward",
+        "",
+        *fwd_lines,
+        "",
+        "## Stages of one request (no HTTP)",
+        "",
+        *stage_lines,
+        "",
+        "## End to end over HTTP (uvicorn, loopback, `hey`)",
+        "",
+        "A 2,048-point mug as NPY per request.",
+        "",
+        *http_lines,
+        "",
+        "## Against the targets",
+        "",
+        *checks,
+    ]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(text) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
