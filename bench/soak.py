@@ -71,6 +71,7 @@ def rss_trend(samples: list[tuple[float, float]]) -> dict:
             "rss_peak_mb": None,
             "rss_second_half_growth_mb": None,
             "rss_slope_mb_per_min": None,
+            "rss_samples": len(samples),
         }
     t = np.array([s[0] for s in samples])
     mb = np.array([s[1] for s in samples])

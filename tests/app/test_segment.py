@@ -143,3 +143,23 @@ def test_upload_limit_while_streaming(client, settings):
     )
     assert r.status_code == 413
     assert client.get("/readyz").status_code == 200
+
+
+def test_micro_batched_service_answers_like_the_default(client, settings):
+    """Concurrent requests through the micro-batcher get the labels the default service gives."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+
+    data = (EXAMPLES / "mug.ply").read_bytes()
+    expected = _post(client, data).json()["labels"]
+    batched = settings.model_copy(update={"max_concurrency": 4, "batch_max": 4})
+    with TestClient(create_app(batched)) as c:
+        with ThreadPoolExecutor(4) as pool:
+            answers = list(pool.map(lambda _: _post(c, data), range(8)))
+        batcher = c.app.state.service.segmenter.forward
+        assert all(r.status_code == 200 for r in answers)
+        assert all(r.json()["labels"] == expected for r in answers)
+        assert batcher.clouds_run >= 8 and batcher.batches_run <= batcher.clouds_run
