@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 PORT ?= 8000
 
-.PHONY: install run test lint smoke dataset preview train export evaluate openapi examples neighbourhoods clean
+.PHONY: install run test lint smoke dataset preview train export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -36,13 +36,29 @@ preview: install
 	$(BIN)/graspseg-preview --out docs/preview.png
 
 train: dataset  ## the shipped model's training run (resumable: add ARGS=--resume)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_weighted.toml $(ARGS)
+	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
 
 export: install
-	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_weighted/best.pt --out weights/graspseg_dgcnn.pt
+	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_unweighted/best.pt --out weights/graspseg_dgcnn.pt
 
 evaluate: install
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
+
+BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_mesh_weighted
+
+baselines: dataset  ## train the report's other methods, one after the other (resumable: ARGS=--resume)
+	for b in $(BASELINES); do $(BIN)/graspseg-train configs/partseg_$$b.toml $(ARGS) || exit 1; done
+
+export-baselines: install  ## export them to weights/baselines/ with their test-split metrics (the report has the rest)
+	for b in $(BASELINES); do \
+	  $(BIN)/graspseg-export runs/partseg_$$b/best.pt --out weights/baselines/$$b.pt --name graspseg-$$b && \
+	  $(BIN)/graspseg-evaluate --weights weights/baselines/$$b.pt --data data --sets test --write-card || exit 1; done
+
+report: dataset  ## reports/benchmark.md and its figures, from the committed weights (about 15 min)
+	$(BIN)/graspseg-report --config configs/report_benchmark.toml --data data --out reports
+
+bench: install  ## reports/performance.md (needs `hey`: apt-get install hey; a quiet machine, a few minutes)
+	$(BIN)/python bench/performance.py --out reports/performance.md
 
 openapi: install
 	$(BIN)/graspseg-openapi

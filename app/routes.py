@@ -161,4 +161,7 @@ async def segment(
             media_type="application/octet-stream",
             headers={"Content-Disposition": 'attachment; filename="segmented.ply"'},
         )
-    return segment_response(result, cls, state.segmenter.card, total)
+    # Serialised here rather than by FastAPI, which would dump the model to a dict and validate
+    # every label again against the response schema it was just built from.
+    body = segment_response(result, cls, state.segmenter.card, total).model_dump_json()
+    return Response(body, media_type="application/json")

@@ -41,14 +41,18 @@ from model.geometry.normalize import normalize_points, to_network_frame  # noqa:
 from model.inference import Segmenter  # noqa: E402
 from model.io.pointcloud import write_ply  # noqa: E402
 from model.network.build import build_network  # noqa: E402
+from model.network.dgcnn import class_part_scores  # noqa: E402
+from model.network.edgeconv import reference_knn  # noqa: E402
+from model.network.layers import run_reference  # noqa: E402
 from model.network.reference import reference_forward  # noqa: E402
 from model.pipeline import segment_upload  # noqa: E402
 from model.weights import DEFAULT_WEIGHTS, load_torchscript  # noqa: E402
 
 SIZES = (2048, 20_000, 200_000)
-LEVELS = ((1, 30), (4, 60), (16, 120))  # (concurrency, requests)
+LEVELS = ((1, 30), (4, 60), (16, 128))  # (concurrency, requests): hey sends requests // concurrency per worker
 SERVER_CONFIGS = {
     "default: 1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
+    "2 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
     "4 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "1"},
     "4 at a time, micro-batching up to 4 (0 ms wait)": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "4"},
 }
@@ -65,6 +69,18 @@ def timed(fn, repeats: int, warmup: int = 3) -> tuple[float, float, object]:
         out = fn()
         samples.append(1000 * (time.perf_counter() - t))
     return float(np.median(samples)), float(np.percentile(samples, 95)), out
+
+
+def timed_interleaved(fns: list, repeats: int, warmup: int = 3) -> list[tuple[float, float]]:
+    """Median and p95 in ms of each function, called in turn round after round."""
+    samples: list[list[float]] = [[] for _ in fns]
+    for r in range(warmup + repeats):
+        for i, fn in enumerate(fns):
+            t = time.perf_counter()
+            fn()
+            if r >= warmup:
+                samples[i].append(1000 * (time.perf_counter() - t))
+    return [(float(np.median(s)), float(np.percentile(s, 95))) for s in samples]
 
 
 def machine() -> str:
@@ -92,24 +108,85 @@ def forward_section(weights: Path, repeats: int) -> tuple[list[str], float]:
     nb = neighbourhood(unit, card["k"], card["neighbourhood"]["method"])
     inputs = (torch.from_numpy(unit).T.unsqueeze(0).contiguous(), torch.tensor([4]), torch.from_numpy(nb.indices).unsqueeze(0))
     with torch.no_grad():
-        ref_med, ref_p95, ref = timed(lambda: reference_forward(eager, *inputs), repeats)
+        ref = reference_forward(eager, *inputs)
+        torch.set_num_threads(1)
+        ref_one_thread = reference_forward(eager, *inputs)
+        torch.set_num_threads(2)
     with torch.inference_mode():
-        eager_med, eager_p95, fast = timed(lambda: eager(*inputs), repeats)
-        ts_med, ts_p95, served = timed(lambda: scripted(*inputs), repeats)
+        fast, served = eager(*inputs), scripted(*inputs)
+
+    def reference() -> None:
+        with torch.no_grad():
+            reference_forward(eager, *inputs)
+
+    def run(fn):
+        def call() -> None:
+            with torch.inference_mode():
+                fn(*inputs)
+
+        return call
+
+    # Interleaved, so that the three see the same machine: its speed swings from minute to minute.
+    (ref_med, ref_p95), (eager_med, eager_p95), (ts_med, ts_p95) = timed_interleaved([reference, run(eager), run(scripted)], repeats)
     rows = [
         ("textbook eager reference (materialised edges, no_grad)", ref_med, ref_p95, 0.0),
         ("this repo's eager network (inference_mode)", eager_med, eager_p95, float((fast - ref).abs().max())),
-        ("shipped frozen TorchScript (what the service runs)", ts_med, ts_p95, float((served - ref).abs().max())),
+        ("shipped TorchScript (what the service runs)", ts_med, ts_p95, float((served - ref).abs().max())),
     ]
+    cls = inputs[1]
+    same_labels = float((labels_of(served, cls) == labels_of(ref, cls)).float().mean())
     lines = [
-        f"One {card['points']}-point mug, batch 1, {torch.get_num_threads()} threads, {repeats} runs after 3 warm-ups; "
+        f"One {card['points']}-point mug, batch 1, {torch.get_num_threads()} threads, {repeats} interleaved rounds after 3 warm-ups; "
         f"weights `{weights.name}` sha256 `{card['sha256'][:16]}…`.",
         "",
         "| forward | median ms | p95 ms | speed-up vs reference | max abs score difference vs reference |",
         "|---|---|---|---|---|",
     ]
     lines += [f"| {name} | {med:.1f} | {p95:.1f} | {ref_med / med:.2f}x | {diff:.2e} |" for name, med, p95, diff in rows]
+    lines += [
+        "",
+        "**Equality.** The whole-network difference is not arithmetic: each block rebuilds its k-NN graph in feature "
+        "space, and float32 rounding decides near-ties between the k-th and (k+1)-th neighbour, so any change in the "
+        "order of operations flips a few neighbours and moves the max-pooled global feature. The textbook reference "
+        f"itself moves by **{float((ref_one_thread - ref).abs().max()):.2e}** between 1 and 2 threads on this input, "
+        f"and the served network gives the same graspable / non-graspable label as the reference on "
+        f"**{100 * same_labels:.2f}%** of the points. Block by block, on the same inputs and the same neighbour graph, "
+        "the speed-ups change nothing beyond rounding:",
+        "",
+        "| block (same input, same graph) | max abs difference fast vs reference |",
+        "|---|---|",
+        *[f"| {name} | {diff:.2e} |" for name, diff in block_differences(eager, *inputs)],
+    ]
     return lines, ts_med
+
+
+def labels_of(scores: torch.Tensor, class_ids: torch.Tensor) -> torch.Tensor:
+    return class_part_scores(scores, class_ids).argmax(1)
+
+
+@torch.no_grad()
+def block_differences(model, points: torch.Tensor, class_ids: torch.Tensor, transform_idx: torch.Tensor) -> list[tuple[str, float]]:
+    """Each EdgeConv and the head, fast against reference, fed the reference's own inputs and graphs."""
+    out = []
+    st = model.transform
+    out.append(
+        (
+            "transform EdgeConv (mesh neighbours)",
+            float((st.edge(points, transform_idx) - st.edge.forward_reference(points, transform_idx)).abs().max()),
+        )
+    )
+    h = run_reference(st.lift, st.edge.forward_reference(points, transform_idx)).max(dim=-1)[0]
+    x = torch.bmm(st.out(st.fc(h)).view(-1, 3, 3), points)
+    feats = []
+    for name, block in (("EdgeConv 1", model.edge1), ("EdgeConv 2", model.edge2), ("EdgeConv 3", model.edge3)):
+        idx = reference_knn(x, model.k)
+        ref = block.forward_reference(x, idx)
+        out.append((f"{name} (feature-space k-NN)", float((block(x, idx) - ref).abs().max())))
+        feats.append(ref)
+        x = ref
+    local = torch.cat(feats, dim=1)
+    out.append(("1024-d lift", float((model.lift(local) - run_reference(model.lift, local)).abs().max())))
+    return out
 
 
 def stages_section(weights: Path, repeats: int) -> tuple[list[str], dict[int, dict[str, float]]]:
@@ -202,7 +279,7 @@ def hey_run(url: str, body: Path, content_type: str, concurrency: int, requests:
         "p50": float(np.percentile(latency, 50)),
         "p95": float(np.percentile(latency, 95)),
         "p99": float(np.percentile(latency, 99)),
-        "errors": errors + (requests - len(rows)),
+        "errors": errors + (requests - len(rows)),  # non-200 answers and requests that never completed
     }
 
 

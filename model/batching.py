@@ -61,9 +61,7 @@ class MicroBatcher:
             batch = self._gather(first)
             try:
                 with torch.inference_mode():
-                    out = self.network(
-                        torch.cat([b[0] for b in batch]), torch.cat([b[1] for b in batch]), torch.cat([b[2] for b in batch])
-                    )
+                    out = self.network(torch.cat([b[0] for b in batch]), torch.cat([b[1] for b in batch]), torch.cat([b[2] for b in batch]))
                 self.batches_run += 1
                 self.clouds_run += len(batch)
                 for i, b in enumerate(batch):

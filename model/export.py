@@ -34,11 +34,11 @@ def example_inputs(points: int, k: int, seed: int = 0) -> tuple[torch.Tensor, to
 
 
 def script_module(model: torch.nn.Module) -> torch.jit.ScriptModule:
-    """Scripted and frozen: parameters become constants, so the batch-norm folding in the eval
-    path is computed once at export instead of on every request."""
+    """Scripted, not frozen: freezing measured no faster (65 ms either way for one 2,048-point
+    cloud) and moved scores by 1.1e-5 from the eager network, over the export tolerance."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return torch.jit.freeze(torch.jit.script(model.eval()))
+        return torch.jit.script(model.eval())
 
 
 def export_program(model: torch.nn.Module, points: int, k: int):

@@ -68,11 +68,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--data", type=Path, default=Path("data"))
     parser.add_argument("--json", action="store_true", help="print metrics as JSON as well")
     parser.add_argument("--write-card", action="store_true", help="record the metrics in the weights card")
+    parser.add_argument("--sets", nargs="+", default=list(EVAL_SETS), choices=EVAL_SETS, help="which test sets (default: all)")
     args = parser.parse_args(argv)
     if not (args.data / "test.npz").exists():
         raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
     network, card = load_torchscript(args.weights)
-    results = evaluate_sets(network, int(card["k"]), card["neighbourhood"]["method"], args.data)
+    results = evaluate_sets(network, int(card["k"]), card["neighbourhood"]["method"], args.data, tuple(args.sets))
     print(f"weights {args.weights} sha256 {card['sha256']}")
     print(table(results))
     if args.json:
@@ -83,7 +84,7 @@ def main(argv: list[str] | None = None) -> None:
         card["metrics"] = {
             "test_sets": as_metrics(results),
             "points": int(card["points"]),
-            "command": f"graspseg-evaluate --weights {args.weights} --data {args.data}",
+            "command": f"graspseg-evaluate --weights {args.weights} --data {args.data} --sets {' '.join(args.sets)}",
         }
         path.write_text(json.dumps(card, indent=2) + "\n")
         print(f"wrote the metrics into {path}")

@@ -10,8 +10,8 @@ rather than multiplying (see reports/performance.md, produced by bench/performan
 - Edge tensors are laid out (B, C, k, N), neighbour-major, so the max over neighbours is an
   element-wise max of k contiguous slices (``amax``, which also skips the arg-max indices).
 - k-NN ranks j by 2 x_i.x_j - |x_j|^2 (the -|x_i|^2 term is the same along a row) in one
-  fused ``baddbmm``. (A two-stage top-k over 32-wide blocks measured no faster than one
-  ``topk``, so it is not used.)
+  matrix product of augmented features. (A two-stage top-k over 32-wide blocks measured no
+  faster than one ``topk``, so it is not used.)
 
 The weights keep the reference layout (one 1x1 conv over 2C channels), so checkpoints are
 interchangeable with the textbook implementation, which ``forward_reference`` and
@@ -27,10 +27,16 @@ from model.network.layers import PointwiseBlock, run_reference
 
 
 def knn(x: Tensor, k: int) -> Tensor:
-    """(B, C, N) features -> (B, N, k) indices of the k nearest, self first."""
+    """(B, C, N) features -> (B, N, k) indices of the k nearest, self first.
+
+    Ranks j by 2 x_i.x_j - |x_j|^2 (the -|x_i|^2 term is the same along a row), computed as one
+    matrix product of augmented features [2 x_i, -1] . [x_j, |x_j|^2], so the (N, N) score
+    matrix is written once and never read back for a broadcast subtraction.
+    """
     sq = (x * x).sum(dim=1, keepdim=True)  # (B, 1, N)
-    score = torch.baddbmm(sq, x.transpose(2, 1), x, beta=-1.0, alpha=2.0)  # 2 x_i.x_j - |x_j|^2
-    return score.topk(k, dim=-1).indices
+    rows = torch.cat([2.0 * x, -torch.ones_like(sq)], dim=1).transpose(1, 2)  # (B, N, C + 1)
+    cols = torch.cat([x, sq], dim=1)  # (B, C + 1, N)
+    return torch.bmm(rows, cols).topk(k, dim=-1).indices
 
 
 def gather(x: Tensor, idx: Tensor) -> Tensor:

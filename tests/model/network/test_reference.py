@@ -21,6 +21,6 @@ def test_served_forward_matches_the_textbook_forward():
     with torch.no_grad():
         ref = reference_forward(model, pts, cls, idx)
         fast = model(pts, cls, idx)
-        scripted = torch.jit.freeze(torch.jit.script(model))(pts, cls, idx)
+        scripted = torch.jit.script(model)(pts, cls, idx)
     assert (fast - ref).abs().max() < 1e-4
     assert (scripted - ref).abs().max() < 1e-4
