@@ -4,8 +4,9 @@
 
 Reads committed weights only (no training) and writes ``reports/benchmark.md`` and its
 figures. Each number in the report comes from this command and names the sha256 of the
-weights it came from. The real objects in ``../shared/realdata`` are scored when that
-folder exists and skipped with a note when it does not.
+weights it came from. Scores are kept under ``data/cache`` by that sha256, so a rerun only
+evaluates models it has not seen (``--no-cache`` evaluates all again). The real objects in
+``../shared/realdata`` are scored when that folder exists and skipped with a note when not.
 """
 
 from __future__ import annotations
@@ -84,6 +85,27 @@ def predictions(network, card: dict, split: Split, per_class: int) -> tuple[np.n
     return chosen, (probs > 0.5).astype(np.uint8)
 
 
+def cached_scores(
+    network, card: dict, split: Split, name: str, cache_dir: Path, points: int | None, use_cache: bool = True
+) -> tuple[SegmentationScores, bool]:
+    """Scores of one model on one set, kept under ``cache_dir`` by the weights' sha256, so a rerun
+    (or a report that adds one method) evaluates only what it has not seen."""
+    path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_n{len(split)}_p{points or split.points.shape[1]}.npz"
+    if use_cache and path.exists():
+        with np.load(path) as z:
+            return summarize(z["per_object"], z["class_ids"]), True
+    scores = evaluate_split(network, int(card["k"]), card["neighbourhood"]["method"], split, name, cache_dir, points)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    np.savez(path, per_object=scores.per_object, class_ids=scores.class_ids)
+    return scores, False
+
+
+def evaluated(seconds: float, reused: int, sets: int) -> str:
+    if reused == sets:
+        return "scores reused from the cache"
+    return f"{seconds:.0f} s" + (f" ({reused} of {sets} sets from the cache)" if reused else "")
+
+
 def _p(p: float) -> str:
     return f"{p:.2e}" if p < 1e-3 else f"{p:.4f}"
 
@@ -148,6 +170,7 @@ def run_report(
     per_class: int | None = None,
     points: int | None = None,
     figure_objects: int = 2,
+    use_cache: bool = True,
 ) -> Path:
     """Evaluate every method of ``config`` and write ``out_dir/benchmark.md`` with its figures."""
     started = time.perf_counter()
@@ -166,13 +189,15 @@ def run_report(
         sets[REALDATA] = first_per_class(real, per_class)
     results: dict[str, dict[str, SegmentationScores]] = {}
     seconds: dict[str, float] = {}
+    reused: dict[str, int] = {}
     for m in methods:
         network, card = loaded[m.key]
         t0 = time.perf_counter()
-        k, method = int(card["k"]), card["neighbourhood"]["method"]
-        results[m.key] = {
-            name: evaluate_split(network, k, method, split, name + suffix, data_dir / "cache", points) for name, split in sets.items()
+        scored = {
+            name: cached_scores(network, card, split, name + suffix, data_dir / "cache", points, use_cache) for name, split in sets.items()
         }
+        results[m.key] = {name: s for name, (s, _) in scored.items()}
+        reused[m.key] = sum(r for _, r in scored.values())
         seconds[m.key] = time.perf_counter() - t0
         print(f"{m.label}: {seconds[m.key]:.0f} s, test gmIoU {results[m.key]['test'].gmiou:.2f}", flush=True)
 
@@ -216,7 +241,7 @@ def run_report(
         budget = f"{tr.get('epochs', '?')} epochs, {tr.get('wall_time_s', '?')} s" if tr else "?"
         lines.append(
             f"| {m.label} | `{m.weights}` | `{card['sha256'][:16]}…` | {card.get('architecture', 'dgcnn')} "
-            f"| {card['neighbourhood']['method']} | {loss} | {budget} | {seconds[m.key]:.0f} s |"
+            f"| {card['neighbourhood']['method']} | {loss} | {budget} | {evaluated(seconds[m.key], reused[m.key], len(sets))} |"
         )
     n_test = len(sets["test"])
     lines += [
@@ -283,9 +308,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--per-class", type=int, default=None, help="only the first N objects per class (quick runs)")
     parser.add_argument("--points", type=int, default=None, help="evaluate on N of each object's points (quick runs)")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--no-cache", action="store_true", help="evaluate every model again instead of reusing scores by sha256")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
-    run_report(args.config, args.data, args.out, args.realdata, args.per_class, args.points)
+    run_report(args.config, args.data, args.out, args.realdata, args.per_class, args.points, use_cache=not args.no_cache)
 
 
 if __name__ == "__main__":

@@ -73,6 +73,10 @@ def test_report_end_to_end(tiny, random_weights):
         assert (out / "figures" / png).stat().st_size > 10_000
     sha = random_weights.with_suffix(".json").read_text().split('"sha256": "')[-1][:16]
     assert sha in text
+    assert "scores reused from the cache" not in text
+    again = run_report(_config(tiny, random_weights), tiny / "data", out, realdata, per_class=2, points=128, figure_objects=1).read_text()
+    assert again.count("scores reused from the cache") == 3
+    assert again[again.index("## Table 1") : again.index("## Robustness")] == table
 
 
 def test_report_without_realdata_says_so(tiny, random_weights):
