@@ -23,7 +23,8 @@ def _boxes(ax, data: list[np.ndarray], labels: list[str], title: str) -> None:
     for patch, colour in zip(parts["boxes"], METHOD_COLOURS):
         patch.set_facecolor(colour)
         patch.set_alpha(0.75)
-    ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30, ha="right", fontsize=7)
+    wrapped = [label.replace(" (", "\n(", 1) for label in labels]
+    ax.set_xticks(range(1, len(labels) + 1), wrapped, rotation=30, ha="right", fontsize=7)
     ax.set_ylabel("per-object IoU (%)")
     ax.set_ylim(0, 101)
     ax.set_title(title, fontsize=9)
