@@ -231,14 +231,15 @@ def run_report(
         "",
         "## Methods",
         "",
-        "| method | weights | sha256 | architecture | transform neighbours | loss | training | evaluation time |",
+        "| method | weights | sha256 | architecture | transform neighbours | loss | training (wall time to that epoch) | evaluation time |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for m in methods:
         card = loaded[m.key][1]
         tr = card.get("training", {})
         loss = "weighted CE (paper)" if card.get("loss", {}).get("weighted") else "plain CE"
-        budget = f"{tr.get('epochs', '?')} epochs, {tr.get('wall_time_s', '?')} s" if tr else "?"
+        scheduled = sum(p["epochs"] for p in tr.get("config", {}).get("phases", [])) or "?"
+        budget = f"best at epoch {tr.get('epochs', '?')} of {scheduled}, {tr.get('wall_time_s', '?')} s" if tr else "?"
         lines.append(
             f"| {m.label} | `{m.weights}` | `{card['sha256'][:16]}…` | {card.get('architecture', 'dgcnn')} "
             f"| {card['neighbourhood']['method']} | {loss} | {budget} | {evaluated(seconds[m.key], reused[m.key], len(sets))} |"
