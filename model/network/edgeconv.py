@@ -23,7 +23,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from model.network.layers import PointwiseBlock, run_reference
+from model.network.layers import PointwiseBlock, fold_batch_norm, run_reference
 
 
 def knn(x: Tensor, k: int) -> Tensor:
@@ -78,6 +78,7 @@ class EdgeConv(nn.Module):
         # stored as ``rest`` (a Sequential of conv, bn, act) for the reference checkpoint layout
         self.rest: nn.Module = PointwiseBlock(channels[0], channels[1], dims=2) if len(channels) == 2 else nn.Identity()
         self.in_channels = in_channels
+        self.eps = float(self.first_bn.eps)
         self.single_layer = len(channels) == 1
 
     def forward(self, x: Tensor, idx: Tensor) -> Tensor:
@@ -89,8 +90,8 @@ class EdgeConv(nn.Module):
             h = nn.functional.leaky_relu(self.first_bn(edge), 0.2)
             return self.rest(h).amax(dim=2)
         bn = self.first_bn
-        scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
-        shift = (bn.bias - bn.running_mean * scale).unsqueeze(1)
+        scale, shift = fold_batch_norm(bn.weight, bn.bias, bn.running_mean, bn.running_var, self.eps)
+        shift = shift.unsqueeze(1)
         proj_neighbour = torch.matmul(w_neighbour * scale.unsqueeze(1), x)  # (B, C', N)
         proj_centre = torch.matmul(w_centre * scale.unsqueeze(1), x).add_(shift)
         if self.single_layer:

@@ -13,6 +13,13 @@ import torch
 from torch import Tensor, nn
 
 
+def fold_batch_norm(weight: Tensor, bias: Tensor, mean: Tensor | None, var: Tensor | None, eps: float) -> tuple[Tensor, Tensor]:
+    """(scale, shift) of an eval-mode batch norm, y = scale * x + shift, per channel."""
+    assert mean is not None and var is not None
+    scale = weight / torch.sqrt(var + eps)
+    return scale, bias - mean * scale
+
+
 class PointwiseBlock(nn.Sequential):
     """1x1 conv (1-d over points or 2-d over edges), batch norm, activation."""
 
@@ -26,11 +33,8 @@ class PointwiseBlock(nn.Sequential):
     def folded(self) -> tuple[Tensor, Tensor]:
         """(cout, cin) weight and (cout, 1) bias of conv followed by eval-mode batch norm."""
         conv, bn = self[0], self[1]
-        mean, var = bn.running_mean, bn.running_var
-        assert mean is not None and var is not None
-        scale = bn.weight / torch.sqrt(var + self.eps)
-        w = conv.weight.reshape(conv.weight.shape[0], -1) * scale.unsqueeze(1)
-        return w, (bn.bias - mean * scale).unsqueeze(1)
+        scale, shift = fold_batch_norm(bn.weight, bn.bias, bn.running_mean, bn.running_var, self.eps)
+        return conv.weight.reshape(conv.weight.shape[0], -1) * scale.unsqueeze(1), shift.unsqueeze(1)
 
     def forward(self, x: Tensor) -> Tensor:
         if self.training:
