@@ -58,19 +58,6 @@ SERVER_CONFIGS = {
 }
 
 
-def timed(fn, repeats: int, warmup: int = 3) -> tuple[float, float, object]:
-    """Median and p95 in ms of ``fn()`` after warm-up, and its last result."""
-    out = None
-    for _ in range(warmup):
-        out = fn()
-    samples = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        samples.append(1000 * (time.perf_counter() - t))
-    return float(np.median(samples)), float(np.percentile(samples, 95)), out
-
-
 def timed_interleaved(fns: list, repeats: int, warmup: int = 3) -> list[tuple[float, float]]:
     """Median and p95 in ms of each function, called in turn round after round."""
     samples: list[list[float]] = [[] for _ in fns]
@@ -92,19 +79,19 @@ def machine() -> str:
     return f"{os.cpu_count()} cores ({cpu}), {system}, torch {torch.__version__} ({threads})"
 
 
-def test_cloud(points: int, seed: int = 7) -> np.ndarray:
+def bench_cloud(points: int, seed: int = 7) -> np.ndarray:
     """A generated mug of ``points`` points: the request path's input at each upload size."""
     return sample_shape(resolve_class("mug").id, seed, count=points).points.astype(np.float32)
 
 
-def forward_section(weights: Path, repeats: int) -> tuple[list[str], float]:
+def forward_section(weights: Path, repeats: int) -> list[str]:
     """Shipped TorchScript against the textbook eager forward on the same weights and input."""
     scripted, card = load_torchscript(weights)
     eager = build_network({"k": card["k"], "architecture": card.get("architecture", "dgcnn")})
     program = torch.export.load(str(weights.with_suffix(".pt2")))
-    eager.load_state_dict(program.state_dict, strict=False)
+    eager.load_state_dict(program.state_dict)
     eager.eval()
-    unit = to_network_frame(normalize_points(test_cloud(card["points"]))[0])
+    unit = to_network_frame(normalize_points(bench_cloud(card["points"]))[0])
     nb = neighbourhood(unit, card["k"], card["neighbourhood"]["method"])
     inputs = (torch.from_numpy(unit).T.unsqueeze(0).contiguous(), torch.tensor([4]), torch.from_numpy(nb.indices).unsqueeze(0))
     with torch.no_grad():
@@ -157,7 +144,7 @@ def forward_section(weights: Path, repeats: int) -> tuple[list[str], float]:
         "|---|---|",
         *[f"| {name} | {diff:.2e} |" for name, diff in block_differences(eager, *inputs)],
     ]
-    return lines, ts_med
+    return lines
 
 
 def labels_of(scores: torch.Tensor, class_ids: torch.Tensor) -> torch.Tensor:
@@ -199,7 +186,7 @@ def stages_section(weights: Path, repeats: int) -> tuple[list[str], dict[int, di
     ]
     medians: dict[int, dict[str, float]] = {}
     for n in SIZES:
-        data = write_ply(test_cloud(n), None)
+        data = write_ply(bench_cloud(n), None)
         samples: dict[str, list[float]] = {s: [] for s in ("parse", "resample", "mesh", "model", "carry_back", "serialise", "total")}
         runs = repeats if n < 100_000 else max(5, repeats // 4)
         for i in range(runs + 2):
@@ -230,7 +217,7 @@ def stages_section(weights: Path, repeats: int) -> tuple[list[str], dict[int, di
 def multipart_body(path: Path) -> tuple[Path, str]:
     boundary = "graspsegbenchboundary"
     cloud = io.BytesIO()
-    np.save(cloud, test_cloud(2048))
+    np.save(cloud, bench_cloud(2048))
     body = (
         (
             f'--{boundary}\r\nContent-Disposition: form-data; name="class_id"\r\n\r\nmug\r\n'
@@ -302,7 +289,7 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
                 results[name] = {}
                 for concurrency, requests in LEVELS:
                     r = hey_run(url, body, content_type, concurrency, requests)
-                    r["peak_rss_mb"] = peak_rss_mb(proc.pid)
+                    r["peak_rss_mb"] = rss_kb(proc.pid, "VmHWM") / 1024
                     results[name][concurrency] = r
                     lines.append(
                         f"| {name} | {concurrency} | {r['requests']} | {r['throughput']:.2f} | {r['p50']:.0f} | {r['p95']:.0f} "
@@ -314,13 +301,6 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
     return lines, results
 
 
-def peak_rss_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024
-    return rss_kb(pid) / 1024
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
@@ -330,7 +310,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
     started = time.perf_counter()
-    fwd_lines, _ = forward_section(args.weights, args.repeats)
+    fwd_lines = forward_section(args.weights, args.repeats)
     print("\n".join(fwd_lines), flush=True)
     stage_lines, stages = stages_section(args.weights, args.repeats)
     print("\n".join(stage_lines), flush=True)

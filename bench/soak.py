@@ -49,9 +49,10 @@ def uploads() -> tuple[dict[str, tuple[bytes, str]], dict[str, tuple[bytes, str,
     return good, bad
 
 
-def rss_kb(pid: int) -> int:
+def rss_kb(pid: int, field: str = "VmRSS") -> int:
+    """A memory figure of a process from /proc in kB: VmRSS (now) or VmHWM (peak)."""
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
+        if line.startswith(f"{field}:"):
             return int(line.split()[1])
     return -1
 
