@@ -43,14 +43,21 @@ def evaluate_sets(
     return out
 
 
-def table(results: dict[str, SegmentationScores]) -> str:
-    """Markdown: one row per evaluation set, gmIoU then each class's mIoU (percent)."""
+def scores_table(rows: list[tuple[str, SegmentationScores, str]], *, first_column: str = "method", extra_header: str = "") -> list[str]:
+    """Markdown lines in the paper's Table 1 layout: a label, gmIoU, each class's mIoU (percent,
+    – for a class the set lacks) and an optional extra column."""
     names = class_names()
-    lines = ["| test set | gmIoU | " + " | ".join(names) + " |", "|---" * (len(names) + 2) + "|"]
-    for set_name, s in results.items():
-        cells = " | ".join(f"{s.per_class.get(n, float('nan')):.2f}" for n in names)
-        lines.append(f"| {set_name} | {s.gmiou:.2f} | {cells} |")
-    return "\n".join(lines)
+    head = f"| {first_column} | gmIoU | " + " | ".join(names) + " |" + (f" {extra_header} |" if extra_header else "")
+    lines = [head, "|---" * (len(names) + 2 + bool(extra_header)) + "|"]
+    for label, s, extra in rows:
+        cells = " | ".join(f"{s.per_class[n]:.2f}" if n in s.per_class else "–" for n in names)
+        lines.append(f"| {label} | {s.gmiou:.2f} | {cells} |" + (f" {extra} |" if extra_header else ""))
+    return lines
+
+
+def table(results: dict[str, SegmentationScores]) -> str:
+    """Markdown: one row per evaluation set."""
+    return "\n".join(scores_table([(name, s, "") for name, s in results.items()], first_column="test set"))
 
 
 def as_metrics(results: dict[str, SegmentationScores]) -> dict:

@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from model.classes import CLASSES, class_names
+from model.classes import CLASSES
 from model.data.dataset import Split, load_split
 from model.data.realdata import DEFAULT_ROOT, UP_AXIS, realdata_split
-from model.evaluation.evaluate import EVAL_SETS, evaluate_split
+from model.evaluation.evaluate import EVAL_SETS, evaluate_split, scores_table
 from model.evaluation.figures import box_plots, prediction_grid
 from model.evaluation.predict import predict_graspable
 from model.evaluation.statistics import dunnett_vs_control, f_test_variances, one_way_anova, unpaired_t_test
@@ -108,16 +108,6 @@ def evaluated(seconds: float, reused: int, sets: int) -> str:
 
 def _p(p: float) -> str:
     return f"{p:.2e}" if p < 1e-3 else f"{p:.4f}"
-
-
-def scores_table(rows: list[tuple[str, SegmentationScores, str]], extra_header: str = "") -> list[str]:
-    names = class_names()
-    head = "| method | gmIoU | " + " | ".join(names) + " |" + (f" {extra_header} |" if extra_header else "")
-    lines = [head, "|---" * (len(names) + 2 + bool(extra_header)) + "|"]
-    for label, s, extra in rows:
-        cells = " | ".join(f"{s.per_class[n]:.2f}" if n in s.per_class else "–" for n in names)
-        lines.append(f"| {label} | {s.gmiou:.2f} | {cells} |" + (f" {extra} |" if extra_header else ""))
-    return lines
 
 
 def statistics_section(methods: list[Method], control: str, test: dict[str, SegmentationScores]) -> list[str]:
@@ -252,7 +242,7 @@ def run_report(
     ]
     rows = [(m.label, results[m.key]["test"], f"{m.paper_gmiou:.2f}" if m.paper_gmiou else "–") for m in methods]
     rows.append(("floor: nothing graspable", floor_scores(sets["test"]), "–"))
-    lines += scores_table(rows, "paper's gmIoU (their data, not ours)")
+    lines += scores_table(rows, extra_header="paper's gmIoU (their data, not ours)")
     lines += [
         "",
         "The paper's figures are its own, on its unpublished data set; they are beside ours for orientation, not comparison.",
