@@ -126,6 +126,15 @@ def main(argv: list[str] | None = None) -> None:
         },
         "dataset_seed": config["dataset_seed"],
     }
+    if config.get("init_from"):
+        base = torch.load(config["init_from"], weights_only=False, map_location="cpu")
+        fields["training"]["initialised_from"] = {
+            "checkpoint": config["init_from"],
+            "config": base["config"],
+            "epochs": base["epoch"] + 1,
+            "wall_time_s": round(base["elapsed"]),
+        }
+        fields["training"]["total_wall_time_s"] = round(base["elapsed"] + state["elapsed"])
     card = export(model, args.out, fields, version=args.version, name=args.name)
     print(f"wrote {args.out} sha256 {card['sha256']} and {card_path(args.out)}")
     print(f"next: graspseg-evaluate --weights {args.out} --write-card (adds the test metrics to the card)")

@@ -99,30 +99,13 @@ def load_split(path: Path) -> Split:
 
 
 def make_variant(name: str, split: Split, seed: int = 1234) -> Split:
-    """A deterministic perturbed copy of a split (the robustness test sets).
-
-    Noise and pose act on the stored points; uneven density and partial view need more surface
-    than 2,048 points give, so they resample each shape's mesh, rebuilt from its seed.
-    """
+    """A deterministic perturbed copy of a split (the robustness test sets)."""
+    if name not in VARIANTS:
+        raise ValueError(f"unknown variant {name!r}; choose from {VARIANTS}")
     rng = np.random.default_rng(seed + VARIANTS.index(name))
     points, labels = [], []
     for i in range(len(split)):
-        pts, lab = split.points[i], split.labels[i]
-        if name.startswith("noise_"):
-            pts = augment.jitter(pts, rng, sigma=float(name.split("_")[1]), clip=1.0)
-        elif name == "so3":
-            pts = augment.rotate(pts, augment.random_rotation(rng, "so3"))
-        else:
-            dense, dense_lab = dense_sample(int(split.class_ids[i]), int(split.seeds[i]))
-            if name == "uneven_density":
-                keep = augment.thin_by_density(dense, POINTS_PER_SHAPE, rng)
-            elif name == "partial_view":
-                visible = augment.visible_from(dense, augment.random_camera(rng))
-                keep = rng.choice(visible, POINTS_PER_SHAPE, replace=len(visible) < POINTS_PER_SHAPE)
-            else:
-                raise ValueError(f"unknown variant {name!r}; choose from {VARIANTS}")
-            pts, _, _ = normalize_points(dense[keep])
-            lab = dense_lab[keep]
+        pts, lab = perturb_shape(name, split.points[i], split.labels[i], int(split.class_ids[i]), int(split.seeds[i]), rng)
         points.append(pts)
         labels.append(lab)
     return Split(
@@ -133,6 +116,34 @@ def make_variant(name: str, split: Split, seed: int = 1234) -> Split:
         scales=split.scales.copy(),
         params=split.params,
     )
+
+
+def perturb_shape(
+    name: str, points: np.ndarray, labels: np.ndarray, class_id: int, seed: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """One shape's perturbed cloud and labels: a test variant, or ``"resample"`` (a fresh uniform
+    draw of the surface), shared by the test sets and the training augmentation so both mean
+    the same thing.
+
+    Noise and pose act on the stored points; uneven density, partial view and resample need more
+    surface than 2,048 points give, so they draw from the shape's mesh, rebuilt from its seed.
+    """
+    if name.startswith("noise_"):
+        return augment.jitter(points, rng, sigma=float(name.split("_")[1]), clip=1.0), labels
+    if name == "so3":
+        return augment.rotate(points, augment.random_rotation(rng, "so3")), labels
+    if name not in ("uneven_density", "partial_view", "resample"):
+        raise ValueError(f"unknown perturbation {name!r}; choose from {VARIANTS + ('resample',)}")
+    dense, dense_lab = dense_sample(class_id, seed)
+    if name == "uneven_density":
+        keep = augment.thin_by_density(dense, POINTS_PER_SHAPE, rng)
+    elif name == "partial_view":
+        visible = augment.visible_from(dense, augment.random_camera(rng))
+        keep = rng.choice(visible, POINTS_PER_SHAPE, replace=len(visible) < POINTS_PER_SHAPE)
+    else:
+        keep = np.sort(rng.choice(len(dense), POINTS_PER_SHAPE, replace=False))
+    pts, _, _ = normalize_points(dense[keep])
+    return pts, dense_lab[keep]
 
 
 def dense_sample(class_id: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

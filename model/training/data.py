@@ -16,7 +16,7 @@ import torch
 from tqdm import tqdm
 
 from model.data.augment import augment
-from model.data.dataset import Split
+from model.data.dataset import Split, perturb_shape
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import to_network_frame
 
@@ -71,6 +71,44 @@ def cached_subsets(
     return CachedSubsets(subsets.astype(np.int16), neighbours)
 
 
+@dataclass
+class CachedClouds:
+    """Resampled clouds of every shape, with labels and neighbourhoods: (S, V, P, 3), (S, V, P),
+    (S, V, P, k). Unlike subsets they are not drawn from the stored points, so they are kept whole."""
+
+    points: np.ndarray
+    labels: np.ndarray
+    neighbours: np.ndarray
+
+
+def cached_resampled(
+    split: Split, name: str, kinds: list[str], k: int, method: str, cache_dir: Path, seed: int = 0
+) -> CachedClouds:
+    """One cloud per shape and kind (``"resample"``, ``"uneven_density"``, ``"partial_view"``),
+    so training sees the density and occlusion a real scan has, fixed per run for the cache."""
+    path = cache_dir / f"{name}_{method}_{'+'.join(kinds)}_k{k}_s{seed}.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return CachedClouds(z["points"], z["labels"], z["neighbours"])
+    rng = np.random.default_rng(seed)
+    clouds, labels = [], []
+    for i in tqdm(range(len(split)), desc=f"{name} {'+'.join(kinds)}", unit="shape"):
+        for kind in kinds:
+            pts, lab = perturb_shape(kind, split.points[i], split.labels[i], int(split.class_ids[i]), int(split.seeds[i]), rng)
+            clouds.append(pts.astype(np.float32))
+            labels.append(lab.astype(np.uint8))
+    neighbours = compute_neighbourhoods(np.stack(clouds), k, method, desc=f"{name} {method} resampled")
+    shape = (len(split), len(kinds))
+    out = CachedClouds(
+        np.stack(clouds).reshape(*shape, *clouds[0].shape),
+        np.stack(labels).reshape(*shape, -1),
+        neighbours.reshape(*shape, *neighbours.shape[1:]),
+    )
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    np.savez(path, points=out.points, labels=out.labels, neighbours=out.neighbours)
+    return out
+
+
 def take_subsets(split: Split, cache: CachedSubsets) -> tuple[np.ndarray, np.ndarray]:
     """Points (S, P, 3) and labels (S, P) of each shape's first cached subset."""
     subset = cache.subsets[:, 0].astype(np.int64)
@@ -85,21 +123,31 @@ def batches(
     rng: np.random.Generator,
     augmentation: dict | None,
     shuffle: bool = True,
+    resampled: CachedClouds | None = None,
 ):
-    """Yield (points (B,3,P), class ids (B,), neighbours (B,P,k), labels (B,P)) tensors."""
+    """Yield (points (B,3,P), class ids (B,), neighbours (B,P,k), labels (B,P)) tensors.
+
+    Each shape contributes one of its cached subsets or resampled clouds, drawn uniformly.
+    """
     order = rng.permutation(len(split)) if shuffle else np.arange(len(split))
+    n_subsets = cache.subsets.shape[1]
+    n_choices = n_subsets + (resampled.points.shape[1] if resampled is not None and shuffle else 0)
     for start in range(0, len(order), batch_size):
         chosen = order[start : start + batch_size]
         pts, nbr, lab = [], [], []
         for s in chosen:
-            v = int(rng.integers(cache.subsets.shape[1])) if shuffle else 0
-            subset = cache.subsets[s, v].astype(np.int64)
-            p = split.points[s, subset]
+            v = int(rng.integers(n_choices)) if shuffle else 0
+            if v < n_subsets:
+                subset = cache.subsets[s, v].astype(np.int64)
+                p, n, y = split.points[s, subset], cache.neighbours[s, v], split.labels[s, subset]
+            else:
+                r = v - n_subsets
+                p, n, y = resampled.points[s, r], resampled.neighbours[s, r], resampled.labels[s, r]
             if augmentation:
                 p = augment(p, rng, augmentation)
             pts.append(to_network_frame(p))
-            nbr.append(cache.neighbours[s, v].astype(np.int64))
-            lab.append(split.labels[s, subset])
+            nbr.append(n.astype(np.int64))
+            lab.append(y)
         yield (
             torch.from_numpy(np.stack(pts)).float().transpose(1, 2).contiguous(),
             torch.from_numpy(split.class_ids[chosen].astype(np.int64)),

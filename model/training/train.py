@@ -25,7 +25,7 @@ from model.data.dataset import load_split
 from model.evaluation.predict import predict_graspable, score
 from model.network.build import build_network
 from model.network.dgcnn import class_part_scores
-from model.training.data import batches, cached_subsets, take_subsets
+from model.training.data import batches, cached_resampled, cached_subsets, take_subsets
 from model.training.loss import class_loss_weights, weighted_part_loss
 
 
@@ -107,22 +107,31 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
         rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         print(f"resumed from epoch {state['epoch']} (best val gmIoU {best:.2f})")
-    elif log_path.exists():
-        log_path.unlink()
+    else:
+        if log_path.exists():
+            log_path.unlink()
+        if config.get("init_from"):
+            # A fine-tune starts from another run's weights with its own optimiser and schedule.
+            model.load_state_dict(torch.load(config["init_from"], weights_only=False)["model"])
+            print(f"initialised from {config['init_from']}")
 
     val_points = int(config.get("val_points", val_split.points.shape[1]))
     val_cache = cached_subsets(val_split, "val", val_points, 1, k, method, cache_dir)
     val_pts, val_labels = take_subsets(val_split, val_cache)
+    kinds = list(config["augmentation"].get("resample", []))
+    resampled = cached_resampled(train_split, "train", kinds, k, method, cache_dir, seed=config["seed"]) if kinds else None
     fields = ["epoch", "points", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], "seconds"]
     for epoch in range(start_epoch, total_epochs):
         phase = phase_of(config, epoch)
         cache = cached_subsets(train_split, "train", phase["points"], phase["subsets"], k, method, cache_dir, seed=config["seed"])
+        # Resampled clouds have the data set's full point count, so only full-size phases use them.
+        extra = resampled if resampled is not None and resampled.points.shape[2] == phase["points"] else None
         model.train()
         started = time.perf_counter()
         steps = math.ceil(len(train_split) / phase["batch"])
         losses, correct, seen = [], 0, 0
         bar = tqdm(
-            batches(train_split, cache, phase["batch"], rng, config["augmentation"]), total=steps, desc=f"epoch {epoch + 1}/{total_epochs}"
+            batches(train_split, cache, phase["batch"], rng, config["augmentation"], resampled=extra), total=steps, desc=f"epoch {epoch + 1}/{total_epochs}"
         )
         for step, (pts, cls, nbr, lab) in enumerate(bar):
             if max_steps is not None and step >= max_steps:

@@ -5,7 +5,7 @@ import torch
 
 from model.data.dataset import build_dataset, load_split
 from model.network.dgcnn import DGCNNPartSeg, class_part_scores
-from model.training.data import batches, cached_subsets
+from model.training.data import batches, cached_resampled, cached_subsets
 from model.training.loss import class_loss_weights, weighted_part_loss
 from model.training.train import load_config, train
 
@@ -70,3 +70,28 @@ def test_training_command_writes_checkpoints_log_and_resumes(tmp_path):
     assert [r["epoch"] for r in rows] == ["1", "2", "3"]
     state = torch.load(run / "last.pt", weights_only=False)
     assert state["epoch"] == 2 and len(state["loss_weights"]) == 6
+
+
+def test_resampled_clouds_join_the_training_mix(tmp_path):
+    build_dataset(tmp_path, seed=0, per_class=7, variants=False)
+    split = load_split(tmp_path / "train.npz")
+    cache = cached_subsets(split, "train", 2048, 1, 20, "mesh", tmp_path / "cache")
+    kinds = ["resample", "partial_view"]
+    extra = cached_resampled(split, "train", kinds, 20, "mesh", tmp_path / "cache")
+    assert extra.points.shape == (len(split), 2, 2048, 3) and extra.neighbours.shape == (len(split), 2, 2048, 20)
+    again = cached_resampled(split, "train", kinds, 20, "mesh", tmp_path / "cache")
+    assert np.array_equal(again.points, extra.points)
+    # each resampled cloud is a new draw of the same surface with its own labels
+    assert not np.array_equal(extra.points[0, 0], split.points[0])
+    assert 0 < extra.labels[0, 0].mean() < 1
+    # points are reframed on the way out, labels are not: they tell which cloud a sample came from
+    stored = {y.astype(np.int64).tobytes() for y in split.labels}
+    fresh = {y.astype(np.int64).tobytes() for y in extra.labels.reshape(-1, 2048)} - stored
+    seen_stored = seen_fresh = False
+    rng = np.random.default_rng(0)
+    for pts, cls, nbr, lab in batches(split, cache, 8, rng, None, resampled=extra):
+        assert pts.shape[1:] == (3, 2048) and nbr.shape[1:] == (2048, 20) and lab.shape[1:] == (2048,)
+        assert int(nbr.max()) < 2048
+        seen_stored |= any(y.numpy().tobytes() in stored for y in lab)
+        seen_fresh |= any(y.numpy().tobytes() in fresh for y in lab)
+    assert seen_stored and seen_fresh
