@@ -81,9 +81,7 @@ class CachedClouds:
     neighbours: np.ndarray
 
 
-def cached_resampled(
-    split: Split, name: str, kinds: list[str], k: int, method: str, cache_dir: Path, seed: int = 0
-) -> CachedClouds:
+def cached_resampled(split: Split, name: str, kinds: list[str], k: int, method: str, cache_dir: Path, seed: int = 0) -> CachedClouds:
     """One cloud per shape and kind (``"resample"``, ``"uneven_density"``, ``"partial_view"``),
     so training sees the density and occlusion a real scan has, fixed per run for the cache."""
     path = cache_dir / f"{name}_{method}_{'+'.join(kinds)}_k{k}_s{seed}.npz"

@@ -131,7 +131,9 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
         steps = math.ceil(len(train_split) / phase["batch"])
         losses, correct, seen = [], 0, 0
         bar = tqdm(
-            batches(train_split, cache, phase["batch"], rng, config["augmentation"], resampled=extra), total=steps, desc=f"epoch {epoch + 1}/{total_epochs}"
+            batches(train_split, cache, phase["batch"], rng, config["augmentation"], resampled=extra),
+            total=steps,
+            desc=f"epoch {epoch + 1}/{total_epochs}",
         )
         for step, (pts, cls, nbr, lab) in enumerate(bar):
             if max_steps is not None and step >= max_steps:

@@ -89,7 +89,7 @@ def test_resampled_clouds_join_the_training_mix(tmp_path):
     fresh = {y.astype(np.int64).tobytes() for y in extra.labels.reshape(-1, 2048)} - stored
     seen_stored = seen_fresh = False
     rng = np.random.default_rng(0)
-    for pts, cls, nbr, lab in batches(split, cache, 8, rng, None, resampled=extra):
+    for pts, _cls, nbr, lab in batches(split, cache, 8, rng, None, resampled=extra):
         assert pts.shape[1:] == (3, 2048) and nbr.shape[1:] == (2048, 20) and lab.shape[1:] == (2048,)
         assert int(nbr.max()) < 2048
         seen_stored |= any(y.numpy().tobytes() in stored for y in lab)
