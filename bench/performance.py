@@ -12,6 +12,7 @@ warm-up, measured in this one run.
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import io
 import json
@@ -24,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import httpx
 import numpy as np
 import torch
 
@@ -34,7 +36,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from soak import free_port, rss_kb, start_server  # noqa: E402
 
 from app.schemas import segment_response  # noqa: E402
-from model.classes import resolve_class  # noqa: E402
+from model.classes import CLASSES, resolve_class  # noqa: E402
 from model.data.generate import sample_shape  # noqa: E402
 from model.geometry.neighbourhood import neighbourhood  # noqa: E402
 from model.geometry.normalize import normalize_points, to_network_frame  # noqa: E402
@@ -49,7 +51,7 @@ from model.pipeline import segment_upload  # noqa: E402
 from model.weights import DEFAULT_WEIGHTS, load_torchscript  # noqa: E402
 
 SIZES = (2048, 20_000, 200_000)
-LEVELS = ((1, 30), (4, 60), (16, 128))  # (concurrency, requests): hey sends requests // concurrency per worker
+LEVELS = ((1, 60), (4, 60), (16, 128))  # (concurrency, requests): hey sends requests // concurrency per worker
 SERVER_CONFIGS = {
     "default: 1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
     "2 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
@@ -79,21 +81,26 @@ def machine() -> str:
     return f"{os.cpu_count()} cores ({cpu}), {system}, torch {torch.__version__} ({threads})"
 
 
-def bench_cloud(points: int, seed: int = 7) -> np.ndarray:
-    """A generated mug of ``points`` points: the request path's input at each upload size."""
-    return sample_shape(resolve_class("mug").id, seed, count=points).points.astype(np.float32)
+def bench_cloud(points: int, seed: int = 7, class_name: str = "mug") -> np.ndarray:
+    """A generated object (a mug unless told) of ``points`` points: the request path's input."""
+    return sample_shape(resolve_class(class_name).id, seed, count=points).points.astype(np.float32)
 
 
-def forward_section(weights: Path, repeats: int) -> list[str]:
+def network_inputs(cloud: np.ndarray, class_id: int, k: int, method: str) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    unit = to_network_frame(normalize_points(cloud)[0])
+    nb = neighbourhood(unit, k, method)
+    return torch.from_numpy(unit).T.unsqueeze(0).contiguous(), torch.tensor([class_id]), torch.from_numpy(nb.indices).unsqueeze(0)
+
+
+def forward_section(weights: Path, repeats: int) -> tuple[list[str], dict[str, float]]:
     """Shipped TorchScript against the textbook eager forward on the same weights and input."""
     scripted, card = load_torchscript(weights)
     eager = build_network({"k": card["k"], "architecture": card.get("architecture", "dgcnn")})
     program = torch.export.load(str(weights.with_suffix(".pt2")))
     eager.load_state_dict(program.state_dict)
     eager.eval()
-    unit = to_network_frame(normalize_points(bench_cloud(card["points"]))[0])
-    nb = neighbourhood(unit, card["k"], card["neighbourhood"]["method"])
-    inputs = (torch.from_numpy(unit).T.unsqueeze(0).contiguous(), torch.tensor([4]), torch.from_numpy(nb.indices).unsqueeze(0))
+    method = card["neighbourhood"]["method"]
+    inputs = network_inputs(bench_cloud(card["points"]), resolve_class("mug").id, card["k"], method)
     with torch.no_grad():
         ref = reference_forward(eager, *inputs)
         torch.set_num_threads(1)
@@ -101,6 +108,10 @@ def forward_section(weights: Path, repeats: int) -> list[str]:
         torch.set_num_threads(2)
     with torch.inference_mode():
         fast, served = eager(*inputs), scripted(*inputs)
+    exact = [
+        (c.name, *float64_check(eager, scripted, network_inputs(bench_cloud(card["points"], class_name=c.name), c.id, card["k"], method)))
+        for c in CLASSES
+    ]
 
     def reference() -> None:
         with torch.no_grad():
@@ -143,8 +154,43 @@ def forward_section(weights: Path, repeats: int) -> list[str]:
         "| block (same input, same graph) | max abs difference fast vs reference |",
         "|---|---|",
         *[f"| {name} | {diff:.2e} |" for name, diff in block_differences(eager, *inputs)],
+        "",
+        "**In float64**, where rounding no longer decides neighbour ties, the whole network (same weights and input, "
+        "cast to double) matches the reference end to end, on one generated object of each class. In float32 either "
+        "implementation can break a near-tie away from the exact answer (third and fourth columns):",
+        "",
+        "| object | fast vs reference, both float64 | served float32 vs float64 reference | float32 reference vs float64 "
+        "reference | labels served = float32 reference |",
+        "|---|---|---|---|---|",
+        *[f"| {name} | {d64:.1e} | {served:.1e} | {ref32:.1e} | {100 * same:.2f}% |" for name, d64, served, ref32, same in exact],
     ]
-    return lines
+    summary = {
+        "speedup": ref_med / ts_med,
+        "diff32": rows[2][3],
+        "diff64": max(row[1] for row in exact),
+        "served_exact": sum(row[2] < 1e-4 for row in exact),
+        "reference_exact": sum(row[3] < 1e-4 for row in exact),
+        "objects": len(exact),
+        "same_labels": same_labels,
+    }
+    return lines, summary
+
+
+@torch.no_grad()
+def float64_check(eager, scripted, inputs) -> tuple[float, float, float, float]:
+    """(fast vs reference both in float64, served float32 vs float64 reference, float32 reference
+    vs float64 reference, share of equal labels served vs float32 reference) on one input.
+
+    Separates arithmetic from tie-breaking: if the speed-ups changed the arithmetic, the float64
+    difference would show it; the float32 columns show which implementation's ties flipped.
+    """
+    eager64, scripted64 = copy.deepcopy(eager).double(), copy.deepcopy(scripted).double()
+    inputs64 = (inputs[0].double(), inputs[1], inputs[2])
+    ref64 = reference_forward(eager64, *inputs64)
+    ref32, served32 = reference_forward(eager, *inputs), scripted(*inputs)
+    fast64 = max(float((eager64(*inputs64) - ref64).abs().max()), float((scripted64(*inputs64) - ref64).abs().max()))
+    same = float((labels_of(served32, inputs[1]) == labels_of(ref32, inputs[1])).float().mean())
+    return fast64, float((served32.double() - ref64).abs().max()), float((ref32.double() - ref64).abs().max()), same
 
 
 def labels_of(scores: torch.Tensor, class_ids: torch.Tensor) -> torch.Tensor:
@@ -270,6 +316,24 @@ def hey_run(url: str, body: Path, content_type: str, concurrency: int, requests:
     }
 
 
+def same_request_ratio(url: str, body: Path, content_type: str, count: int = 40) -> dict:
+    """One request at a time: each one's client-side latency beside the server's own mesh and
+    forward time for that same request, so machine-speed swings between the stage table and the
+    load run cannot move the ratio."""
+    payload = body.read_bytes()
+    latency, inner = [], []
+    with httpx.Client(timeout=120) as client:
+        for _ in range(count):
+            started = time.perf_counter()
+            response = client.post(url, content=payload, headers={"content-type": content_type})
+            latency.append(1000 * (time.perf_counter() - started))
+            response.raise_for_status()
+            stages = response.json()["timings_ms"]
+            inner.append(stages["mesh"] + stages["model"])
+    p50, budget = float(np.median(latency)), float(np.median(inner))
+    return {"requests": count, "p50": p50, "mesh_plus_forward": budget, "ratio": p50 / budget}
+
+
 def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
     if shutil.which("hey") is None:
         return ["Skipped: `hey` is not installed (`apt-get install hey`)."], {}
@@ -286,6 +350,8 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
             url = f"http://127.0.0.1:{port}/segment"
             try:
                 hey_run(url, body, content_type, 2, 10)  # warm-up
+                if not results:  # the default configuration: also the same-request ratio at concurrency 1
+                    same = same_request_ratio(url, body, content_type)
                 results[name] = {}
                 for concurrency, requests in LEVELS:
                     r = hey_run(url, body, content_type, concurrency, requests)
@@ -298,6 +364,13 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
             finally:
                 proc.terminate()
                 proc.wait(60)
+    lines += [
+        "",
+        f"Same requests, default configuration, one at a time ({same['requests']} requests, httpx, keep-alive): client p50 "
+        f"{same['p50']:.0f} ms against a median {same['mesh_plus_forward']:.0f} ms of mesh + forward reported by the server "
+        f"for those requests: **{same['ratio']:.2f}x**.",
+    ]
+    results["same_request"] = same
     return lines, results
 
 
@@ -310,7 +383,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
     started = time.perf_counter()
-    fwd_lines = forward_section(args.weights, args.repeats)
+    fwd_lines, fwd = forward_section(args.weights, args.repeats)
     print("\n".join(fwd_lines), flush=True)
     stage_lines, stages = stages_section(args.weights, args.repeats)
     print("\n".join(stage_lines), flush=True)
@@ -318,15 +391,26 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(http_lines), flush=True)
     s2048 = stages[2048]
     budget = s2048["mesh"] + s2048["model"]
-    checks = ["- Network forward: see the speed-up column above (target: at least 3x the reference, scores within 1e-4)."]
-    default = next(iter(http.values()), None)
+    checks = [
+        f"- Network forward: shipped TorchScript {fwd['speedup']:.2f}x the reference (target at least 3x). Max abs score "
+        f"difference (target 1e-4): at most {fwd['diff64']:.1e} with both in float64 ({fwd['objects']} objects); in float32 "
+        f"the served network is within 1e-4 of the exact answer on {fwd['served_exact']} of them, the float32 reference on "
+        f"{fwd['reference_exact']}; served vs float32 reference on the mug {fwd['diff32']:.2e} (labels equal on "
+        f"{100 * fwd['same_labels']:.2f}% of points)."
+    ]
+    default = http.get(next(iter(SERVER_CONFIGS)))
     if default:
         p50 = default[1]["p50"]
         checks.append(
             f"- End to end at concurrency 1: p50 {p50:.0f} ms = {p50 / budget:.2f}x the mesh + forward time of the same run "
             f"({s2048['mesh']:.0f} + {s2048['model']:.0f} = {budget:.0f} ms; target at most 1.25x)."
         )
-        errors16 = {name: r[16]["errors"] for name, r in http.items()}
+        same = http["same_request"]
+        checks.append(
+            f"- The same, request by request: client p50 {same['p50']:.0f} ms = {same['ratio']:.2f}x the server's own mesh + "
+            f"forward time in those requests ({same['mesh_plus_forward']:.0f} ms; target at most 1.25x)."
+        )
+        errors16 = {name: r[16]["errors"] for name, r in http.items() if name in SERVER_CONFIGS}
         checks.append(f"- Errors at concurrency 16: {json.dumps(errors16)}.")
     text = [
         "# Performance",
