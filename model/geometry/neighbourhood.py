@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import shortest_path
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 METHODS = ("knn", "mesh")
@@ -46,6 +45,26 @@ def _pad(idx: np.ndarray, k: int) -> np.ndarray:
     return np.concatenate([idx, pad], axis=1)
 
 
+BITMAP_MAX_POINTS = 4096
+
+
+def unique_edges(simplices: np.ndarray, n: int) -> np.ndarray:
+    """Sorted unique keys ``i * n + j`` (i < j) of the tetrahedra's edges.
+
+    Each edge is shared by several tetrahedra. Marking keys in an n x n bitmap and reading it
+    back gives the same sorted keys as ``np.unique`` at a fifth of its time for 2,048 points
+    (1.8 vs 9.2 ms, measured beside a training run); above ``BITMAP_MAX_POINTS`` the bitmap
+    would outgrow 16 MB and ``np.unique`` is used.
+    """
+    first, second = simplices[:, [0, 0, 0, 1, 1, 2]].ravel(), simplices[:, [1, 2, 3, 2, 3, 3]].ravel()
+    keys = np.minimum(first, second).astype(np.int64) * n + np.maximum(first, second)
+    if n > BITMAP_MAX_POINTS:
+        return np.unique(keys)
+    seen = np.zeros(n * n, dtype=bool)
+    seen[keys] = True
+    return np.flatnonzero(seen)
+
+
 def delaunay_alpha_graph(points: np.ndarray, alpha: float = 2.0) -> sp.csr_matrix:
     """Symmetric adjacency of Delaunay edges no longer than ``alpha`` x the local spacing.
 
@@ -55,10 +74,7 @@ def delaunay_alpha_graph(points: np.ndarray, alpha: float = 2.0) -> sp.csr_matri
     """
     n = len(points)
     tri = Delaunay(points, qhull_options="QJ Qbb Qc")
-    s = tri.simplices
-    pairs = np.concatenate([s[:, [a, b]] for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))])
-    pairs = np.sort(pairs, axis=1)
-    keys = np.unique(pairs[:, 0] * n + pairs[:, 1])
+    keys = unique_edges(tri.simplices, n)
     i, j = keys // n, keys % n
     dists, _ = cKDTree(points).query(points, k=min(SPACING_NEIGHBOURS + 1, n))
     spacing = dists[:, 1:].mean(axis=1)
@@ -96,7 +112,7 @@ def ring_neighbours(points: np.ndarray, graph: sp.csr_matrix, k: int) -> np.ndar
     out[mask] = cols[order][(marked.indptr[:-1, None] + offsets)[mask]]
     needy = np.flatnonzero(counts < k)
     if len(needy):
-        hops = shortest_path(graph, unweighted=True, directed=False, indices=needy)
+        hops = hop_counts(step, needy, MAX_RINGS)
         for row, h in zip(needy, hops):
             cand = np.flatnonzero(h <= MAX_RINGS)
             key = h[cand] * 4.0 + np.linalg.norm(points[cand] - points[row], axis=1)
@@ -104,6 +120,26 @@ def ring_neighbours(points: np.ndarray, graph: sp.csr_matrix, k: int) -> np.ndar
             out[row, : len(chosen)] = chosen
             out[row, len(chosen) :] = row
     return out
+
+
+def hop_counts(step: sp.csr_matrix, sources: np.ndarray, max_hops: int) -> np.ndarray:
+    """(len(sources), N) hop counts along the graph up to ``max_hops`` (inf beyond), from
+    ``step`` = adjacency + identity.
+
+    A breadth-first search by repeated products of the few source rows with the graph: the
+    same counts as scipy's ``shortest_path(unweighted=True)`` (a test holds them equal), which
+    searches the whole graph from each source: it took 9.5 ms of a 65 ms mesh stage, this about
+    1 ms (12 test shapes, measured beside a training run).
+    """
+    hops = np.full((len(sources), step.shape[0]), np.inf)
+    hops[np.arange(len(sources)), sources] = 0.0
+    reached = step[sources].toarray() > 0
+    hops[reached & np.isinf(hops)] = 1.0
+    step_t = step.T.tocsr()
+    for hop in range(2, max_hops + 1):
+        reached = (step_t @ reached.T.astype(np.int32)).T > 0
+        hops[reached & np.isinf(hops)] = float(hop)
+    return hops
 
 
 def neighbourhood(points: np.ndarray, k: int = 20, method: str = "mesh", alpha: float = 2.0) -> Neighbourhood:

@@ -3,7 +3,14 @@ import pytest
 import scipy.sparse as sp
 
 from model.data.generate import sample_shape
-from model.geometry.neighbourhood import delaunay_alpha_graph, knn_indices, neighbourhood, ring_neighbours
+from model.geometry.neighbourhood import (
+    delaunay_alpha_graph,
+    hop_counts,
+    knn_indices,
+    neighbourhood,
+    ring_neighbours,
+    unique_edges,
+)
 
 
 def test_knn_self_first_and_padded(rng):
@@ -65,3 +72,23 @@ def test_degenerate_input_never_fails(points):
 def test_unknown_method():
     with pytest.raises(ValueError):
         neighbourhood(np.zeros((10, 3)), 4, "voronoi")
+
+
+def test_hop_counts_match_scipy_shortest_path(rng):
+    from scipy.sparse.csgraph import shortest_path
+
+    pts = rng.normal(size=(300, 3))
+    graph = delaunay_alpha_graph(pts, alpha=1.2)  # tight alpha: several components and long chains
+    step = (graph.astype(np.int32) + sp.identity(300, dtype=np.int32, format="csr")).tocsr()
+    sources = np.array([0, 7, 99, 299])
+    expected = shortest_path(graph, unweighted=True, directed=False, indices=sources)
+    expected[expected > 3] = np.inf
+    assert np.array_equal(hop_counts(step, sources, 3), expected)
+    assert np.isinf(expected).any() and (expected == 3).any()
+
+
+@pytest.mark.parametrize("n", [50, 5000])  # the bitmap, and the np.unique path above BITMAP_MAX_POINTS
+def test_unique_edges_are_each_edge_once_sorted(rng, n):
+    simplices = np.stack([rng.choice(n, 4, replace=False) for _ in range(300)])
+    expected = sorted({min(a, b) * n + max(a, b) for t in simplices.tolist() for i, a in enumerate(t) for b in t[i + 1 :]})
+    assert unique_edges(simplices, n).tolist() == expected
