@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 PORT ?= 8000
 
-.PHONY: install run test lint smoke dataset preview train export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
+.PHONY: install run test lint smoke dataset preview train train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,16 +35,19 @@ dataset: install  ## the default synthetic data set under data/ (about 20 s)
 preview: install
 	$(BIN)/graspseg-preview --out docs/preview.png
 
-train: dataset  ## the shipped model's training run (resumable: add ARGS=--resume)
+train: dataset  ## the shipped model: a fine-tune from weights/checkpoints/ (resumable: add ARGS=--resume)
+	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune.toml $(ARGS)
+
+train-base: dataset  ## the 8-epoch run the fine-tune starts from; copy its last.pt to weights/checkpoints/ to use it
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
 
 export: install
-	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_unweighted/best.pt --out weights/graspseg_dgcnn.pt
+	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_finetune/best.pt --out weights/graspseg_dgcnn.pt
 
 evaluate: install
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
 
-BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_mesh_weighted
+BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_mesh_unweighted dgcnn_mesh_weighted
 
 baselines: dataset  ## train the report's other methods, one after the other (resumable: ARGS=--resume)
 	for b in $(BASELINES); do $(BIN)/graspseg-train configs/partseg_$$b.toml $(ARGS) || exit 1; done

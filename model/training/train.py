@@ -157,7 +157,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             "epoch": epoch + 1,
             "points": phase["points"],
             "lr": f"{optimizer.param_groups[0]['lr']:.6f}",
-            "train_loss": f"{np.mean(losses):.5f}",
+            "train_loss": f"{np.mean(losses) if losses else float('nan'):.5f}",
             "train_acc": f"{correct / max(seen, 1):.4f}",
             "val_gmiou": f"{scores.gmiou:.2f}",
             **{f"val_{n}": f"{v:.2f}" for n, v in scores.per_class.items()},

@@ -95,3 +95,17 @@ def test_resampled_clouds_join_the_training_mix(tmp_path):
         seen_stored |= any(y.numpy().tobytes() in stored for y in lab)
         seen_fresh |= any(y.numpy().tobytes() in fresh for y in lab)
     assert seen_stored and seen_fresh
+
+
+def test_a_fine_tune_starts_from_init_from_with_a_fresh_log(tmp_path):
+    build_dataset(tmp_path / "data", seed=0, per_class=7, variants=False)
+    cfg_path = tmp_path / "tiny.toml"
+    cfg_path.write_text(TINY)
+    base = train(load_config(cfg_path), tmp_path / "runs", tmp_path / "data", max_steps=1)
+    tuned = load_config(cfg_path)
+    tuned.update(name="tiny_tuned", init_from=str(base / "last.pt"))
+    tuned["phases"][0]["epochs"] = 1
+    run = train(tuned, tmp_path / "runs", tmp_path / "data", max_steps=0)  # no step: weights must be the base's
+    start, after = torch.load(base / "last.pt", weights_only=False)["model"], torch.load(run / "last.pt", weights_only=False)["model"]
+    assert start.keys() == after.keys() and all(torch.equal(start[key], after[key]) for key in start)
+    assert [r["epoch"] for r in csv.DictReader(open(run / "log.csv"))] == ["1"]
