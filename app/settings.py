@@ -20,7 +20,9 @@ class Settings(BaseSettings):
     max_points: int = Field(500_000, description="most points one upload may hold")
     min_points: int = Field(64, description="fewest points one upload may hold")
     torch_threads: int = Field(2, description="intra-op threads for the network")
-    max_concurrency: int = Field(1, description="inferences run at the same time")
+    max_concurrency: int = Field(
+        2, description="inferences run at the same time: 2 overlaps one request's mesh (one core) with another's forward"
+    )
     max_queue: int = Field(16, description="requests waiting for inference before new ones get 503")
     retry_after_s: int = Field(1, description="Retry-After sent with 503 when the queue is full")
     batch_max: int = Field(1, description="micro-batching: most clouds joined into one forward (1 = off; needs max_concurrency > 1)")

@@ -52,9 +52,9 @@ from model.weights import DEFAULT_WEIGHTS, load_torchscript  # noqa: E402
 
 SIZES = (2048, 20_000, 200_000)
 LEVELS = ((1, 60), (4, 60), (16, 128))  # (concurrency, requests): hey sends requests // concurrency per worker
-SERVER_CONFIGS = {
-    "default: 1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
-    "2 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
+SERVER_CONFIGS = {  # the service's default first: the targets are read from it
+    "default: 2 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
+    "1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
     "4 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "1"},
     "4 at a time, micro-batching up to 4 (0 ms wait)": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "4"},
 }
@@ -74,7 +74,8 @@ def timed_interleaved(fns: list, repeats: int, warmup: int = 3) -> list[tuple[fl
 
 def machine() -> str:
     info = torch.__config__.parallel_info().splitlines()
-    threads = next((line.strip() for line in info if "intra-op" in line.lower()), "")
+    libraries = [line.split(" (")[0].strip() for line in info if line.startswith(("OpenMP", "Intel(R) MKL-DNN"))]
+    threads = ", ".join([f"{torch.get_num_threads()} intra-op threads", *libraries])
     cpuinfo = Path("/proc/cpuinfo").read_text().splitlines()
     cpu = next((line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")), "?")
     system = f"{platform.system()} {platform.machine()}, Python {platform.python_version()}"
