@@ -93,8 +93,12 @@ def segment_response(result: RequestResult, cls: ObjectClass, card: dict, total_
         graspable_probability=np.round(seg.probability.astype(np.float64), 4).tolist(),
         graspable_fraction=float(seg.labels.mean()),
         iou=IoU(graspable=result.iou.graspable, non_graspable=result.iou.non_graspable, mean=result.iou.mean) if result.iou else None,
+        # hundredths of a millisecond: finer digits are timer noise
         timings_ms=Timings(
-            parse=result.timings_ms["parse"], mesh=result.timings_ms["mesh"], model=result.timings_ms["model"], total=total_ms
+            parse=round(result.timings_ms["parse"], 2),
+            mesh=round(result.timings_ms["mesh"], 2),
+            model=round(result.timings_ms["model"], 2),
+            total=round(total_ms, 2),
         ),
         model=ModelRef(name=card["name"], version=card["version"], sha256=card["sha256"]),
         neighbourhood=seg.neighbourhood,
