@@ -21,7 +21,7 @@ class Settings(BaseSettings):
     min_points: int = Field(64, description="fewest points one upload may hold")
     torch_threads: int = Field(2, description="intra-op threads for the network")
     max_concurrency: int = Field(
-        2, description="inferences run at the same time: 2 overlaps one request's mesh (one core) with another's forward"
+        1, description="inferences run at the same time (2: more throughput under load, faster memory growth; see the README)"
     )
     max_queue: int = Field(16, description="requests waiting for inference before new ones get 503")
     retry_after_s: int = Field(1, description="Retry-After sent with 503 when the queue is full")

@@ -53,8 +53,8 @@ from model.weights import DEFAULT_WEIGHTS, load_torchscript  # noqa: E402
 SIZES = (2048, 20_000, 200_000)
 LEVELS = ((1, 60), (4, 60), (16, 128))  # (concurrency, requests): hey sends requests // concurrency per worker
 SERVER_CONFIGS = {  # the service's default first: the targets are read from it
-    "default: 2 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
-    "1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
+    "default: 1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
+    "2 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
     "4 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "1"},
     "4 at a time, micro-batching up to 4 (0 ms wait)": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "4"},
 }
