@@ -47,7 +47,7 @@ export: install
 evaluate: install
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
 
-BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_mesh_unweighted dgcnn_mesh_weighted
+BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_knn_weighted dgcnn_mesh_unweighted dgcnn_mesh_weighted
 
 baselines: dataset  ## train the report's other methods, one after the other (resumable: ARGS=--resume)
 	for b in $(BASELINES); do $(BIN)/graspseg-train configs/partseg_$$b.toml $(ARGS) || exit 1; done
