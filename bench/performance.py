@@ -58,6 +58,7 @@ SERVER_CONFIGS = {  # the service's default first: the targets are read from it
     "4 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "1"},
     "4 at a time, micro-batching up to 4 (0 ms wait)": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "4"},
 }
+DEFAULT_CONFIG = next(iter(SERVER_CONFIGS))
 
 
 def timed_interleaved(fns: list, repeats: int, warmup: int = 3) -> list[tuple[float, float]]:
@@ -335,9 +336,10 @@ def same_request_ratio(url: str, body: Path, content_type: str, count: int = 40)
     return {"requests": count, "p50": p50, "mesh_plus_forward": budget, "ratio": p50 / budget}
 
 
-def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
+def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]], dict]:
+    """hey results per server configuration and level, and the same-request ratio of the default."""
     if shutil.which("hey") is None:
-        return ["Skipped: `hey` is not installed (`apt-get install hey`)."], {}
+        return ["Skipped: `hey` is not installed (`apt-get install hey`)."], {}, {}
     lines = [
         "| server configuration | concurrency | requests | throughput req/s | p50 ms | p95 ms | p99 ms | errors | server peak RSS MB |",
         "|---|---|---|---|---|---|---|---|---|",
@@ -351,7 +353,7 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
             url = f"http://127.0.0.1:{port}/segment"
             try:
                 hey_run(url, body, content_type, 2, 10)  # warm-up
-                if not results:  # the default configuration: also the same-request ratio at concurrency 1
+                if name == DEFAULT_CONFIG:
                     same = same_request_ratio(url, body, content_type)
                 results[name] = {}
                 for concurrency, requests in LEVELS:
@@ -371,8 +373,7 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]]]:
         f"{same['p50']:.0f} ms against a median {same['mesh_plus_forward']:.0f} ms of mesh + forward reported by the server "
         f"for those requests: **{same['ratio']:.2f}x**.",
     ]
-    results["same_request"] = same
-    return lines, results
+    return lines, results, same
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -388,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(fwd_lines), flush=True)
     stage_lines, stages = stages_section(args.weights, args.repeats)
     print("\n".join(stage_lines), flush=True)
-    http_lines, http = ([], {}) if args.no_http else http_section(args.weights)
+    http_lines, http, same = ([], {}, {}) if args.no_http else http_section(args.weights)
     print("\n".join(http_lines), flush=True)
     s2048 = stages[2048]
     budget = s2048["mesh"] + s2048["model"]
@@ -399,19 +400,18 @@ def main(argv: list[str] | None = None) -> int:
         f"{fwd['reference_exact']}; served vs float32 reference on the mug {fwd['diff32']:.2e} (labels equal on "
         f"{100 * fwd['same_labels']:.2f}% of points)."
     ]
-    default = http.get(next(iter(SERVER_CONFIGS)))
+    default = http.get(DEFAULT_CONFIG)
     if default:
         p50 = default[1]["p50"]
         checks.append(
             f"- End to end at concurrency 1: p50 {p50:.0f} ms = {p50 / budget:.2f}x the mesh + forward time of the same run "
             f"({s2048['mesh']:.0f} + {s2048['model']:.0f} = {budget:.0f} ms; target at most 1.25x)."
         )
-        same = http["same_request"]
         checks.append(
             f"- The same, request by request: client p50 {same['p50']:.0f} ms = {same['ratio']:.2f}x the server's own mesh + "
             f"forward time in those requests ({same['mesh_plus_forward']:.0f} ms; target at most 1.25x)."
         )
-        errors16 = {name: r[16]["errors"] for name, r in http.items() if name in SERVER_CONFIGS}
+        errors16 = {name: r[16]["errors"] for name, r in http.items()}
         checks.append(f"- Errors at concurrency 16: {json.dumps(errors16)}.")
     text = [
         "# Performance",
