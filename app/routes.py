@@ -121,6 +121,13 @@ async def segment(
     class_id: Annotated[str, Form(description="class id 0..5 or name, e.g. 'mug'")],
     labels: Annotated[UploadFile | None, File(description="optional ground truth: NPY or text, one 0/1 per point")] = None,
     format: Annotated[Literal["json", "ply"], Query(description="'ply' returns a coloured binary PLY")] = "json",
+    orientation: Annotated[
+        Literal["up", "any"],
+        Form(
+            description="'up' (default): the cloud is z-up, as from a levelled camera or a robot's base frame; "
+            "'any': the pose is unknown and the service finds the up axis first (about 6x the model time)"
+        ),
+    ] = "up",
 ):
     """Label every received point graspable (1) or not (0)."""
     state = ready_state(request)
@@ -142,6 +149,7 @@ async def segment(
             labels.filename if labels else None,
             min_points=settings.min_points,
             max_points=settings.max_points,
+            orientation=orientation,
         )
 
     start = anyio.current_time()

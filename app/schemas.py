@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import BaseModel, Field
 
@@ -39,6 +41,11 @@ class SegmentResponse(BaseModel):
     timings_ms: Timings
     model: ModelRef
     neighbourhood: str = Field(description="'mesh', or 'knn' when the cloud could not be meshed")
+    orientation: Literal["up", "any"] = Field(description="the orientation the request declared")
+    up: list[float] = Field(
+        description="the up direction the labels were computed for, a unit vector in the upload's frame: "
+        "[0, 0, 1] for orientation=up, the one found for orientation=any"
+    )
     warnings: list[str] = Field(default_factory=list)
 
     model_config = {
@@ -55,6 +62,8 @@ class SegmentResponse(BaseModel):
                     "timings_ms": {"parse": 0.4, "mesh": 41.0, "model": 180.0, "total": 230.0},
                     "model": {"name": "graspseg-enhanced-dgcnn", "version": "1.0.0", "sha256": "…"},
                     "neighbourhood": "mesh",
+                    "orientation": "up",
+                    "up": [0.0, 0.0, 1.0],
                     "warnings": [],
                 }
             ]
@@ -102,5 +111,7 @@ def segment_response(result: RequestResult, cls: ObjectClass, card: dict, total_
         ),
         model=ModelRef(name=card["name"], version=card["version"], sha256=card["sha256"]),
         neighbourhood=seg.neighbourhood,
+        orientation=result.orientation,
+        up=[round(v, 4) for v in seg.up],
         warnings=[seg.fallback_reason] if seg.fallback_reason else [],
     )

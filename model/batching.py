@@ -2,7 +2,7 @@
 
 Worker threads call the batcher like the network (one cloud each) and block on a future;
 one thread takes the first waiting cloud, gathers whatever else arrives within
-``max_wait_ms`` (up to ``max_batch``), runs one forward and hands each caller its row.
+``max_wait_ms`` (up to ``max_batch``), runs one forward and hands each caller its rows.
 With ``max_wait_ms`` 0 it only joins clouds that queued while the previous forward ran, so a
 lone request never waits. Whether it pays is measured by bench/performance.py: off by default.
 """
@@ -33,7 +33,8 @@ class MicroBatcher:
         self._thread.start()
 
     def __call__(self, points: torch.Tensor, class_ids: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
-        """(1, 3, N), (1,), (1, N, k) -> (1, 12, N): one cloud, answered from a shared batch."""
+        """(B, 3, N), (B,), (B, N, k) -> (B, 12, N): one request's clouds (one, or six when the
+        pose is unknown), answered from a shared batch."""
         done: Future = Future()
         self._queue.put((points, class_ids, neighbours, done))
         return done.result()
@@ -63,9 +64,12 @@ class MicroBatcher:
                 with torch.inference_mode():
                     out = self.network(torch.cat([b[0] for b in batch]), torch.cat([b[1] for b in batch]), torch.cat([b[2] for b in batch]))
                 self.batches_run += 1
-                self.clouds_run += len(batch)
-                for i, b in enumerate(batch):
-                    b[3].set_result(out[i : i + 1])
+                start = 0
+                for b in batch:
+                    size = b[0].shape[0]
+                    b[3].set_result(out[start : start + size])
+                    start += size
+                self.clouds_run += start
             except Exception as exc:  # every caller gets the failure, the thread lives on
                 for b in batch:
                     b[3].set_exception(exc)

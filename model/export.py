@@ -19,6 +19,7 @@ import torch
 
 from model.classes import CLASSES
 from model.geometry.neighbourhood import MAX_RINGS, SPACING_NEIGHBOURS
+from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
 from model.network.build import build_network
 from model.weights import card_path, sha256_of
 
@@ -96,12 +97,33 @@ def export(
     return card
 
 
+def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
+    """The card's up-axis prior for ``orientation=any``, counted on the training split the
+    network was trained on (model.geometry.pose.up_rank_counts)."""
+    from model.data.dataset import load_split
+
+    path = data_dir / "train.npz"
+    if not path.exists():
+        raise SystemExit(f"no training split at {path}: run `graspseg-dataset --out {data_dir}` first")
+    seed = json.loads((data_dir / "summary.json").read_text()).get("seed")
+    if seed != dataset_seed:
+        raise SystemExit(f"{data_dir} holds data set seed {seed}, the checkpoint was trained on seed {dataset_seed}")
+    split = load_split(path)
+    counts = up_rank_counts(split.points, split.class_ids)
+    return {
+        "up_rank_counts": {c.name: [int(v) for v in counts[c.id]] for c in CLASSES},
+        "likelihood_weight": LIKELIHOOD_WEIGHT,
+        "source": f"principal axis nearest +z in the {len(split)} training clouds (model.geometry.pose)",
+    }
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Export a training checkpoint to weights/ with its card.")
     parser.add_argument("checkpoint", type=Path)
     parser.add_argument("--out", type=Path, default=Path("weights/graspseg_dgcnn.pt"))
     parser.add_argument("--version", default="1.0.0")
     parser.add_argument("--name", default=MODEL_NAME, help="model name in the card (baselines: e.g. graspseg-pointnet)")
+    parser.add_argument("--data", type=Path, default=Path("data"), help="where the training split is (for the up-axis prior)")
     args = parser.parse_args(argv)
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -125,6 +147,7 @@ def main(argv: list[str] | None = None) -> None:
             "checkpoint": str(args.checkpoint),
         },
         "dataset_seed": config["dataset_seed"],
+        "pose": pose_prior(args.data, config["dataset_seed"]),
     }
     if config.get("init_from"):
         base = torch.load(config["init_from"], weights_only=False, map_location="cpu")

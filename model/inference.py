@@ -11,6 +11,7 @@ import torch
 
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
+from model.geometry.pose import candidate_frames, choose_up
 from model.geometry.resample import nearest_sampled, resample_indices
 from model.network.dgcnn import class_part_scores
 from model.weights import load_torchscript
@@ -25,6 +26,19 @@ class Segmentation:
     timings_ms: dict[str, float] = field(default_factory=dict)
     neighbourhood: str = "mesh"
     fallback_reason: str | None = None
+    # the up direction the labels were computed for, in the caller's frame
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+
+ORIENTATIONS = ("up", "any")
+
+
+def up_prior(card: dict) -> np.ndarray:
+    """(classes, 3) up-axis counts from the card; flat for weights exported without them."""
+    from model.classes import CLASSES
+
+    counts = card.get("pose", {}).get("up_rank_counts", {})
+    return np.array([counts.get(c.name, [0, 0, 0]) for c in CLASSES], dtype=np.int64)
 
 
 class Segmenter:
@@ -39,6 +53,7 @@ class Segmenter:
         self.k = int(card["k"])
         self.method = card["neighbourhood"]["method"]
         self.alpha = float(card["neighbourhood"].get("alpha", 2.0))
+        self.up_prior = up_prior(card)
 
     @classmethod
     def from_file(cls, weights: Path) -> Segmenter:
@@ -46,20 +61,32 @@ class Segmenter:
         return cls(network, card)
 
     @torch.inference_mode()
-    def segment(self, points: np.ndarray, class_id: int) -> Segmentation:
+    def segment(self, points: np.ndarray, class_id: int, orientation: str = "up") -> Segmentation:
+        """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
+        ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
+        one batch, model.geometry.pose), about six times the network's time."""
+        if orientation not in ORIENTATIONS:
+            raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         t0 = time.perf_counter()
         idx = resample_indices(len(points), self.points)
         sampled = points[idx]
         unit, _, _ = normalize_points(sampled)
-        unit = to_network_frame(unit)
+        if orientation == "up":
+            frames, ups = to_network_frame(unit)[None], np.array([[0.0, 0.0, 1.0]])
+        else:
+            frames, ups = candidate_frames(unit)
         t1 = time.perf_counter()
-        nb = neighbourhood(unit, self.k, self.method, self.alpha)
+        # Mesh neighbourhoods depend on distances only, so one serves every candidate pose.
+        nb = neighbourhood(frames[0], self.k, self.method, self.alpha)
         t2 = time.perf_counter()
-        pts = torch.from_numpy(unit).T.unsqueeze(0).contiguous()
-        cls = torch.tensor([class_id], dtype=torch.long)
-        nbr = torch.from_numpy(nb.indices).unsqueeze(0)
+        n_frames = len(frames)
+        pts = torch.from_numpy(frames).transpose(1, 2).contiguous()
+        cls = torch.full((n_frames,), class_id, dtype=torch.long)
+        nbr = torch.from_numpy(nb.indices).unsqueeze(0).expand(n_frames, -1, -1)
         scores = class_part_scores(self.forward(pts, cls, nbr), cls)
-        prob_sampled = torch.softmax(scores, dim=1)[0, 1].numpy()
+        probs = torch.softmax(scores, dim=1)[:, 1].numpy()
+        chosen = 0 if n_frames == 1 else choose_up(probs, self.up_prior[class_id])
+        prob_sampled = probs[chosen]
         t3 = time.perf_counter()
         if len(points) == self.points and np.array_equal(idx, np.arange(self.points)):
             prob = prob_sampled
@@ -77,4 +104,5 @@ class Segmenter:
             },
             neighbourhood=nb.method,
             fallback_reason=nb.fallback_reason,
+            up=tuple(float(v) for v in ups[chosen]),
         )

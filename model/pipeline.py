@@ -25,6 +25,7 @@ class RequestResult:
     segmentation: Segmentation
     iou: ObjectIoU | None
     timings_ms: dict[str, float]
+    orientation: str = "up"
 
 
 def segment_upload(
@@ -36,6 +37,7 @@ def segment_upload(
     labels_filename: str | None = None,
     min_points: int = 64,
     max_points: int = 500_000,
+    orientation: str = "up",
 ) -> RequestResult:
     """Parse, validate, segment and score one upload; every bad input is a ``PointCloudError``."""
     t0 = time.perf_counter()
@@ -53,7 +55,7 @@ def segment_upload(
             raise PointCloudError("invalid_labels", f"got {len(truth)} labels for {n} points: send one label per point")
         truth = graspable_flags(truth, cls.id)
     t1 = time.perf_counter()
-    seg = segmenter.segment(cloud.points, cls.id)
+    seg = segmenter.segment(cloud.points, cls.id, orientation)
     t2 = time.perf_counter()
     iou = object_iou(seg.labels, truth) if truth is not None else None
     timings = {
@@ -64,4 +66,4 @@ def segment_upload(
         "carry_back": seg.timings_ms["carry_back"],
         "segment": 1000 * (t2 - t1),
     }
-    return RequestResult(points=cloud.points, segmentation=seg, iou=iou, timings_ms=timings)
+    return RequestResult(points=cloud.points, segmentation=seg, iou=iou, timings_ms=timings, orientation=orientation)

@@ -7,6 +7,7 @@ variant of it, can be rebuilt from its recorded seed without the files.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import time
 from dataclasses import dataclass
@@ -39,6 +40,13 @@ class Split:
 
     def __len__(self) -> int:
         return len(self.class_ids)
+
+    def fingerprint(self) -> str:
+        """A short hash of the points and labels, for cache file names: caches are keyed by what
+        they were computed from, so a changed generator can never reuse a stale one."""
+        digest = hashlib.sha1(np.ascontiguousarray(self.points).tobytes())
+        digest.update(np.ascontiguousarray(self.labels).tobytes())
+        return digest.hexdigest()[:10]
 
 
 def shape_seed(dataset_seed: int, class_id: int, index: int) -> int:

@@ -9,6 +9,8 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
 from model.classes import class_names
 from model.data.dataset import VARIANTS, Split, load_split
 from model.evaluation.predict import Network, predict_graspable, score
@@ -16,30 +18,50 @@ from model.metrics import SegmentationScores
 from model.training.data import cached_subsets, take_subsets
 
 EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
+# the SO(3) set again, with the pose taken as unknown and found (the service's orientation=any)
+POSE_FOUND = "test_so3_orientation_any"
 
 
 def evaluate_split(
-    network: Network, k: int, method: str, split: Split, name: str, cache_dir: Path, points: int | None = None
+    network: Network,
+    k: int,
+    method: str,
+    split: Split,
+    name: str,
+    cache_dir: Path,
+    points: int | None = None,
+    up_prior: np.ndarray | None = None,
 ) -> SegmentationScores:
-    """Scores of one network on one split; neighbourhoods are cached under ``cache_dir`` by ``name``."""
+    """Scores of one network on one split; neighbourhoods are cached under ``cache_dir`` by ``name``.
+    With ``up_prior`` the pose is found first, as for the service's ``orientation=any``."""
     cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
     pts, labels = take_subsets(split, cache)
-    probs = predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0])
+    probs = predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior)
     return score(probs, labels, split.class_ids)
 
 
 def evaluate_sets(
-    network: Network, k: int, method: str, data_dir: Path, sets: tuple[str, ...] = EVAL_SETS, points: int | None = None
+    network: Network,
+    k: int,
+    method: str,
+    data_dir: Path,
+    sets: tuple[str, ...] = EVAL_SETS,
+    points: int | None = None,
+    up_prior: np.ndarray | None = None,
 ) -> dict[str, SegmentationScores]:
     """Scores of one network on each named split file that exists under ``data_dir``.
 
-    ``points`` below the stored 2,048 evaluates on a fixed random subset of each shape.
+    ``points`` below the stored 2,048 evaluates on a fixed random subset of each shape. With
+    ``up_prior`` the SO(3) set is scored a second time with the pose found (``POSE_FOUND``).
     """
     out = {}
     for name in sets:
         path = data_dir / f"{name}.npz"
         if path.exists():
-            out[name] = evaluate_split(network, k, method, load_split(path), name, data_dir / "cache", points)
+            split = load_split(path)
+            out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points)
+            if name == "test_so3" and up_prior is not None:
+                out[POSE_FOUND] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, up_prior)
     return out
 
 
@@ -68,6 +90,7 @@ def as_metrics(results: dict[str, SegmentationScores]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
+    from model.inference import up_prior
     from model.weights import DEFAULT_WEIGHTS, card_path, load_torchscript
 
     parser = argparse.ArgumentParser(description="Evaluate exported weights on the test split and its variants.")
@@ -80,7 +103,8 @@ def main(argv: list[str] | None = None) -> None:
     if not (args.data / "test.npz").exists():
         raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
     network, card = load_torchscript(args.weights)
-    results = evaluate_sets(network, int(card["k"]), card["neighbourhood"]["method"], args.data, tuple(args.sets))
+    prior = up_prior(card) if "pose" in card else None
+    results = evaluate_sets(network, int(card["k"]), card["neighbourhood"]["method"], args.data, tuple(args.sets), up_prior=prior)
     print(f"weights {args.weights} sha256 {card['sha256']}")
     print(table(results))
     if args.json:

@@ -8,6 +8,7 @@ import numpy as np
 import torch
 
 from model.geometry.normalize import to_network_frame
+from model.geometry.pose import CANDIDATES, candidate_frames, choose_up
 from model.metrics import SegmentationScores, object_ious, summarize
 from model.network.dgcnn import class_part_scores
 
@@ -16,14 +17,39 @@ Network = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 
 @torch.inference_mode()
 def predict_graspable(
+    network: Network,
+    points: np.ndarray,
+    class_ids: np.ndarray,
+    neighbours: np.ndarray,
+    batch_size: int = 8,
+    up_prior: np.ndarray | None = None,
+) -> np.ndarray:
+    """(S, N, 3) points -> (S, N) graspable probability, softmax over the class's two parts.
+
+    With ``up_prior`` ((classes, 3) up-axis counts) the pose is taken as unknown and found as the
+    service does for ``orientation=any``: six candidate poses per shape, the most believable kept.
+    """
+    if up_prior is None:
+        return _probabilities(network, np.stack([to_network_frame(p) for p in points]), class_ids, neighbours, batch_size)
+    probs = candidate_probabilities(network, points, class_ids, neighbours, batch_size)
+    return np.stack([p[choose_up(p, up_prior[int(c)])] for p, c in zip(probs, class_ids, strict=True)])
+
+
+def candidate_probabilities(
     network: Network, points: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, batch_size: int = 8
 ) -> np.ndarray:
-    """(S, N, 3) points -> (S, N) graspable probability, softmax over the class's two parts."""
+    """(S, 6, N): the graspable probability under each up candidate (model.geometry.pose)."""
+    frames = np.concatenate([candidate_frames(p)[0] for p in points])
+    probs = _probabilities(network, frames, np.repeat(class_ids, CANDIDATES), np.repeat(neighbours, CANDIDATES, axis=0), batch_size)
+    return probs.reshape(len(points), CANDIDATES, -1)
+
+
+@torch.inference_mode()
+def _probabilities(network: Network, framed: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, batch_size: int) -> np.ndarray:
     out = []
-    for start in range(0, len(points), batch_size):
+    for start in range(0, len(framed), batch_size):
         sl = slice(start, start + batch_size)
-        framed = np.stack([to_network_frame(p) for p in points[sl]])
-        pts = torch.from_numpy(framed).transpose(1, 2).contiguous()
+        pts = torch.from_numpy(framed[sl]).transpose(1, 2).contiguous()
         cls = torch.from_numpy(class_ids[sl].astype(np.int64))
         nbr = torch.from_numpy(neighbours[sl].astype(np.int64))
         scores = class_part_scores(network(pts, cls, nbr), cls)

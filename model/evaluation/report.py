@@ -90,7 +90,7 @@ def cached_scores(
 ) -> tuple[SegmentationScores, bool]:
     """Scores of one model on one set, kept under ``cache_dir`` by the weights' sha256, so a rerun
     (or a report that adds one method) evaluates only what it has not seen."""
-    path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_n{len(split)}_p{points or split.points.shape[1]}.npz"
+    path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_{split.fingerprint()}_p{points or split.points.shape[1]}.npz"
     if use_cache and path.exists():
         with np.load(path) as z:
             return summarize(z["per_object"], z["class_ids"]), True

@@ -50,7 +50,7 @@ def cached_subsets(
     n_all = split.points.shape[1]
     if points >= n_all:
         variants = 1
-    path = cache_dir / f"{name}_{method}_p{points}_v{variants}_k{k}_s{seed}.npz"
+    path = cache_dir / f"{name}_{split.fingerprint()}_{method}_p{points}_v{variants}_k{k}_s{seed}.npz"
     if path.exists():
         with np.load(path) as z:
             return CachedSubsets(z["subsets"], z["neighbours"])
@@ -84,7 +84,7 @@ class CachedClouds:
 def cached_resampled(split: Split, name: str, kinds: list[str], k: int, method: str, cache_dir: Path, seed: int = 0) -> CachedClouds:
     """One cloud per shape and kind (``"resample"``, ``"uneven_density"``, ``"partial_view"``),
     so training sees the density and occlusion a real scan has, fixed per run for the cache."""
-    path = cache_dir / f"{name}_{method}_{'+'.join(kinds)}_k{k}_s{seed}.npz"
+    path = cache_dir / f"{name}_{split.fingerprint()}_{method}_{'+'.join(kinds)}_k{k}_s{seed}.npz"
     if path.exists():
         with np.load(path) as z:
             return CachedClouds(z["points"], z["labels"], z["neighbours"])

@@ -7,11 +7,11 @@ from model.io.pointcloud import read_point_cloud, write_npy, write_ply
 from tests.conftest import EXAMPLES
 
 
-def _post(client, data, name="cloud.ply", class_id="mug", labels=None, params=None):
+def _post(client, data, name="cloud.ply", class_id="mug", labels=None, params=None, form=None):
     files = {"file": (name, data)}
     if labels is not None:
         files["labels"] = ("labels.txt", labels)
-    return client.post("/segment", data={"class_id": class_id}, files=files, params=params or {})
+    return client.post("/segment", data={"class_id": class_id, **(form or {})}, files=files, params=params or {})
 
 
 def test_ply_with_labels_gives_iou(client):
@@ -45,6 +45,22 @@ def test_resampling_returns_a_label_per_point(client, rng, n):
     pts = rng.normal(size=(n, 3)).astype(np.float32)
     r = _post(client, write_npy(pts), "c.npy", class_id=0)
     assert r.status_code == 200 and len(r.json()["labels"]) == n
+
+
+def test_unknown_pose_gives_the_same_labels_in_any_pose_and_says_where_up_is(client):
+    from scipy.spatial.transform import Rotation
+
+    pts = read_point_cloud((EXAMPLES / "mug.ply").read_bytes()).points
+    upright = _post(client, write_npy(pts), "m.npy").json()
+    assert upright["orientation"] == "up" and upright["up"] == [0.0, 0.0, 1.0]
+    turn = Rotation.random(random_state=7).as_matrix().astype(np.float32)
+    a = _post(client, write_npy(pts), "m.npy", form={"orientation": "any"}).json()
+    b = _post(client, write_npy(pts @ turn.T), "m.npy", form={"orientation": "any"}).json()
+    assert a["orientation"] == "any" and np.linalg.norm(a["up"]) == pytest.approx(1.0, abs=1e-3)
+    assert np.allclose(b["up"], turn @ np.array(a["up"]), atol=1e-3)  # the up found turns with the cloud
+    assert np.mean(np.array(a["labels"]) == np.array(b["labels"])) > 0.99
+    r = _post(client, write_npy(pts), "m.npy", form={"orientation": "sideways"})
+    assert r.status_code == 422
 
 
 def test_same_upload_same_answer(client, rng):

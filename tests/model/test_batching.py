@@ -59,3 +59,30 @@ def test_a_lone_call_does_not_wait_and_errors_reach_the_caller():
     batcher.close()
     with pytest.raises(ValueError):
         MicroBatcher(net, max_batch=0)
+
+
+def test_a_caller_with_several_clouds_gets_all_of_its_rows_back():
+    net = Recorder()
+    batcher = MicroBatcher(net, max_batch=4, max_wait_ms=0)
+    results: dict[int, torch.Tensor] = {}
+
+    def call(i: int, clouds: int) -> None:
+        pts = torch.full((clouds, 3, 5), float(i))
+        results[i] = batcher(pts, torch.full((clouds,), i), torch.zeros(clouds, 5, 2, dtype=torch.long))
+
+    first = threading.Thread(target=call, args=(0, 1))
+    first.start()
+    while not net.sizes:
+        pass
+    others = [threading.Thread(target=call, args=(1, 6)), threading.Thread(target=call, args=(2, 1))]
+    for t in others:
+        t.start()
+    while batcher._queue.qsize() < 2:
+        pass
+    net.gate.set()
+    for t in [first, *others]:
+        t.join(5)
+    assert net.sizes == [1, 7]
+    assert results[1].shape == (6, 12, 5) and results[2].shape == (1, 12, 5)
+    assert (results[1][:, 0, 0] == 3 * 1 + 1).all() and float(results[2][0, 0, 0]) == 3 * 2 + 2
+    batcher.close()

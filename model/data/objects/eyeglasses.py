@@ -6,6 +6,9 @@ import numpy as np
 
 from model.data.primitives import Part, extrude, rotation, superellipse, tube
 
+# metres from the front's plane back to the hinges: more than a rim's radius plus a temple's
+HINGE_SETBACK = 0.008
+
 
 def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
     p = {
@@ -47,7 +50,9 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
     z = -length * np.maximum(s - straight, 0) * np.sin(bend)
     hinge_x = centre_x + 0.5 * lw + 0.002
     for side in (-1.0, 1.0):
-        hinge = np.array([side * hinge_x, -0.002, 0.3 * lh])
+        # The hinge sits behind the front, as on real frames, so a folded temple rests behind the
+        # lens with a gap instead of passing through it (at 2 mm back it cut through rim and lens).
+        hinge = np.array([side * hinge_x, -HINGE_SETBACK, 0.3 * lh])
         fold = -np.radians(p["fold_deg"]) * side
         # A short end piece joins the rim to the hinge; it belongs to the front.
         piece = np.array([[side * (centre_x + 0.48 * lw), 0.0, 0.3 * lh], hinge])

@@ -41,3 +41,20 @@ def test_seed_fixes_the_shape():
     a, b = sample_shape(4, 11), sample_shape(4, 11)
     assert np.array_equal(a.points, b.points) and np.array_equal(a.labels, b.labels)
     assert not np.array_equal(a.points, sample_shape(4, 12).points)
+
+
+def test_folded_temples_rest_behind_the_front_without_touching_it():
+    from scipy.spatial import cKDTree
+
+    eyeglasses = next(c.id for c in CLASSES if c.name == "eyeglasses")
+    folded = [s for s in range(40) if build_parts(eyeglasses, s)[1]["fold_deg"] == 90.0][:3]
+    assert folded, "no fully folded eyeglasses in the first 40 seeds"
+    for seed in folded:
+        parts, params = build_parts(eyeglasses, seed)
+        front = trimesh.util.concatenate([p.mesh for p in parts if not p.graspable])
+        temples = trimesh.util.concatenate([p.mesh for p in parts if p.graspable])
+        front_points = trimesh.sample.sample_surface(front, 40_000, seed=0)[0]
+        # the temples' far ends: the part near the hinge meets the end piece by design
+        far = temples.vertices[np.abs(temples.vertices[:, 0]) < 0.5 * params["bridge_width"] + params["lens_width"]]
+        gap = cKDTree(front_points).query(far)[0].min()
+        assert gap > 0.001, (seed, gap)  # metres: a folded temple must not pass through rim or lens

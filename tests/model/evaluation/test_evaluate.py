@@ -1,9 +1,12 @@
 import numpy as np
+import pytest
 import torch
 
 from model.data.dataset import build_dataset
-from model.evaluation.evaluate import EVAL_SETS, as_metrics, evaluate_sets, table
+from model.evaluation.evaluate import EVAL_SETS, POSE_FOUND, as_metrics, evaluate_sets, table
 from model.evaluation.predict import predict_graspable, score
+from model.export import pose_prior
+from model.inference import up_prior
 from model.network.dgcnn import DGCNNPartSeg
 
 
@@ -18,6 +21,15 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     text = table(results)
     assert text.count("\n") == len(EVAL_SETS) + 1 and "| test_so3 |" in text
     assert set(as_metrics(results)["test"]["class_miou"]) == {"bottle", "eyeglasses", "headphones", "knife", "mug", "scissors"}
+
+    card = {"pose": pose_prior(tmp_path, 0)}
+    counts = up_prior(card)
+    assert counts.shape == (6, 3) and counts.sum() == 30 and (counts.sum(axis=1) == 5).all()
+    assert counts[0, 2] == 5  # bottles stand on their longest axis
+    found = evaluate_sets(model, 20, "mesh", tmp_path, ("test_so3",), points=256, up_prior=counts)
+    assert tuple(found) == ("test_so3", POSE_FOUND) and 0.0 <= found[POSE_FOUND].gmiou <= 100.0
+    with pytest.raises(SystemExit, match="seed"):
+        pose_prior(tmp_path, 1)
 
 
 def test_perfect_scores_reach_100():

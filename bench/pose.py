@@ -1,0 +1,104 @@
+"""How the up axis is chosen for ``orientation=any``, and the weight that choice uses.
+
+    python bench/pose.py [--weights weights/graspseg_dgcnn.pt] [--data data] [--out docs/pose.md]
+
+The validation split is put in random SO(3) poses (its own seed, not the test variant's); each
+shape is labelled under its six up candidates (model.geometry.pose), and the candidate is picked
+by the prior alone, by confidence alone, and by the prior plus confidence at a sweep of weights.
+The weight is chosen on validation only; the test SO(3) set is shown beside it, as is the oracle
+(the best candidate by true IoU), which bounds what any choice among these candidates can reach.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from model.classes import class_names
+from model.data.dataset import load_split, make_variant
+from model.evaluation.predict import candidate_probabilities
+from model.geometry.pose import LIKELIHOOD_WEIGHT, choose_up
+from model.inference import up_prior
+from model.metrics import object_ious, summarize
+from model.training.data import cached_subsets, take_subsets
+from model.weights import DEFAULT_WEIGHTS, load_torchscript
+
+WEIGHTS = (0.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
+VAL_SO3_SEED = 4321
+
+
+def per_candidate(network, card: dict, split, name: str, cache_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(S, 6) IoU of each candidate's labels and (S, 6, N) their probabilities."""
+    cache = cached_subsets(split, name, split.points.shape[1], 1, int(card["k"]), card["neighbourhood"]["method"], cache_dir)
+    pts, labels = take_subsets(split, cache)
+    probs = candidate_probabilities(network, pts, split.class_ids, cache.neighbours[:, 0])
+    ious = np.stack([object_ious(probs[:, j] > 0.5, labels) for j in range(probs.shape[1])], axis=1)
+    return ious, probs
+
+
+def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, prior: np.ndarray, weight: float | None):
+    """gmIoU and class mIoUs of one rule; ``weight=None`` is confidence alone (a flat prior)."""
+    rows = np.arange(len(ious))
+    if weight is None:
+        pick = [choose_up(p, np.zeros(3), 1.0) for p in probs]
+    else:
+        pick = [choose_up(p, prior[int(c)], weight) for p, c in zip(probs, class_ids, strict=True)]
+    return summarize(ious[rows, pick], class_ids)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
+    parser.add_argument("--data", type=Path, default=Path("data"))
+    parser.add_argument("--out", type=Path, default=Path("docs/pose.md"))
+    args = parser.parse_args(argv)
+    torch.set_num_threads(2)
+    network, card = load_torchscript(args.weights)
+    prior = up_prior(card)
+    cache_dir = args.data / "cache"
+    t0 = time.perf_counter()
+    val = make_variant("so3", load_split(args.data / "val.npz"), seed=VAL_SO3_SEED)
+    sets = {"validation, SO(3)": (val, "val_so3"), "test, SO(3)": (load_split(args.data / "test_so3.npz"), "test_so3")}
+    results = {label: (*per_candidate(network, card, split, name, cache_dir), split.class_ids) for label, (split, name) in sets.items()}
+    rules = [("prior alone (weight 0)", 0.0), ("confidence alone", None)] + [(f"prior + {w:g} x confidence", w) for w in WEIGHTS[1:]]
+    names = class_names()
+    lines = [
+        "# Finding the up axis (`orientation=any`)",
+        "",
+        f"Made by `python bench/pose.py --weights {args.weights}` (weights sha256 {card['sha256'][:16]}…), "
+        f"{time.perf_counter() - t0:.0f} s on this machine. gmIoU in percent; the validation split is put in random "
+        f"poses with seed {VAL_SO3_SEED}. The service uses weight {LIKELIHOOD_WEIGHT:g} (model.geometry.pose), "
+        "chosen on the validation column.",
+        "",
+        "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",
+        "|---" * (len(results) + 2) + "|",
+    ]
+    for label, weight in rules:
+        scores = [chosen_scores(ious, probs, cids, prior, weight) for ious, probs, cids in results.values()]
+        test = scores[-1]
+        lines.append(
+            f"| {label} | "
+            + " | ".join(f"{s.gmiou:.2f}" for s in scores)
+            + " | "
+            + ", ".join(f"{test.per_class[n]:.1f}" for n in names)
+            + " |"
+        )
+    oracle = [summarize(ious.max(axis=1), cids) for ious, _, cids in results.values()]
+    lines.append(
+        "| oracle: best candidate by true IoU | "
+        + " | ".join(f"{s.gmiou:.2f}" for s in oracle)
+        + " | "
+        + ", ".join(f"{oracle[-1].per_class[n]:.1f}" for n in names)
+        + " |"
+    )
+    text = "\n".join(lines) + "\n"
+    args.out.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,89 @@
+"""The up axis of a cloud in an unknown pose, for clients that cannot give a z-up frame.
+
+The network is trained z-up (with small tilts), so a cloud in an arbitrary pose must be turned
+upright first. The up axis of the generator's objects, and of real ones, lies along one of the
+cloud's principal axes (a bottle's long axis, a knife's thinnest one), so the six signed
+principal axes are the candidates. The network labels the cloud once per candidate, in one batch,
+and the candidate is chosen by how confident those labels are, weighed against how often each
+principal axis is the up axis for the class in the training split. Everything here is a function
+of the cloud's shape, not its pose, so the answer does not depend on how the cloud was turned.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from model.classes import NUM_CLASSES
+from model.geometry.normalize import to_network_frame
+
+CANDIDATES = 6
+# Weight of the labels' mean log-confidence against the log prior of the principal axis; chosen
+# on the validation split in random SO(3) poses (bench/pose.py prints the sweep).
+LIKELIHOOD_WEIGHT = 100.0
+
+
+def principal_axes(points: np.ndarray) -> np.ndarray:
+    """(3, 3): rows are the principal axes by ascending variance, each signed so the cloud's
+    third moment along it is positive, so a candidate's index means the same on every cloud."""
+    q = np.asarray(points, dtype=np.float64)
+    q = q - q.mean(axis=0)
+    _, vecs = np.linalg.eigh(q.T @ q)
+    axes = vecs.T.copy()
+    for i, axis in enumerate(axes):
+        if np.mean((q @ axis) ** 3) < 0:
+            axes[i] = -axis
+    return axes
+
+
+def up_candidates(points: np.ndarray) -> np.ndarray:
+    """(6, 3) unit vectors: candidate ``2 * rank + s`` is principal axis ``rank``, negated if s = 1."""
+    axes = principal_axes(points)
+    return np.stack([sign * axis for axis in axes for sign in (1.0, -1.0)])
+
+
+def rotation_to_z(up: np.ndarray) -> np.ndarray:
+    """A proper rotation taking the unit vector ``up`` to +z (yaw is fixed later by the frame)."""
+    u = np.asarray(up, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    z = np.array([0.0, 0.0, 1.0])
+    v = np.cross(u, z)
+    s, c = float(np.linalg.norm(v)), float(u @ z)
+    if s < 1e-9:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + vx + vx @ vx * ((1.0 - c) / s**2)
+
+
+def candidate_frames(unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For a cloud in the unit sphere: (6, N, 3) float32 network inputs, one per up candidate,
+    each turned upright and to the canonical yaw, and the (6, 3) candidates themselves."""
+    ups = up_candidates(unit)
+    frames = np.stack([to_network_frame(unit @ rotation_to_z(u).T) for u in ups])
+    return frames, ups
+
+
+def up_rank_counts(clouds: Iterable[np.ndarray], class_ids: Iterable[int]) -> np.ndarray:
+    """(classes, 3): per class, how many z-up clouds have +-z nearest each principal axis.
+
+    This is the prior the choice weighs: mugs are up along their longest axis about 3 times in
+    4, knives and scissors always along their thinnest one.
+    """
+    counts = np.zeros((NUM_CLASSES, 3), dtype=np.int64)
+    for cloud, c in zip(clouds, class_ids, strict=True):
+        counts[int(c), int(np.argmax(np.abs(principal_axes(cloud)[:, 2])))] += 1
+    return counts
+
+
+def choose_up(probabilities: np.ndarray, rank_counts: np.ndarray, weight: float = LIKELIHOOD_WEIGHT) -> int:
+    """The candidate (0..5) whose labels are most believable: log prior of its principal axis
+    (counts smoothed by one) plus ``weight`` times the mean log-probability of the labels given.
+
+    ``probabilities`` is (6, N), the graspable probability under each candidate.
+    """
+    p = np.clip(np.asarray(probabilities, dtype=np.float64), 1e-7, 1 - 1e-7)
+    confidence = np.log(np.maximum(p, 1.0 - p)).mean(axis=1)
+    counts = np.asarray(rank_counts, dtype=np.float64) + 1.0
+    log_prior = np.repeat(np.log(counts / counts.sum()), 2)
+    return int(np.argmax(log_prior + weight * confidence))

@@ -1,0 +1,57 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from model.geometry.normalize import to_network_frame
+from model.geometry.pose import candidate_frames, choose_up, principal_axes, rotation_to_z, up_candidates, up_rank_counts
+
+
+def _skewed_cloud(rng, n=600):
+    """Distinct spreads along x, y, z and a heavy tail along each, so every axis and sign is defined."""
+    pts = rng.standard_normal((n, 3)) * [0.2, 0.5, 1.0]
+    pts += rng.exponential(0.3, (n, 3))
+    return pts - pts.mean(axis=0)
+
+
+@pytest.mark.parametrize("up", [[0, 0, 1], [0, 0, -1], [1, 0, 0], [0.3, -0.4, 0.866]])
+def test_rotation_to_z_is_proper_and_takes_up_to_z(up):
+    u = np.asarray(up, float) / np.linalg.norm(up)
+    r = rotation_to_z(u)
+    assert np.allclose(r @ r.T, np.eye(3), atol=1e-12) and np.linalg.det(r) == pytest.approx(1.0)
+    assert np.allclose(r @ u, [0, 0, 1], atol=1e-12)
+
+
+def test_candidates_are_the_signed_principal_axes_by_variance(rng):
+    pts = _skewed_cloud(rng)
+    axes = principal_axes(pts)
+    assert np.allclose(np.abs(axes), np.eye(3), atol=0.1)  # x, y, z: ascending spread
+    for axis in axes:
+        assert np.mean((pts @ axis) ** 3) > 0
+    ups = up_candidates(pts)
+    assert ups.shape == (6, 3) and np.allclose(ups[0::2], -ups[1::2])
+
+
+def test_candidate_frames_do_not_depend_on_the_pose(rng):
+    pts = _skewed_cloud(rng)
+    frames, ups = candidate_frames(pts)
+    turn = Rotation.random(random_state=3).as_matrix()
+    frames_turned, ups_turned = candidate_frames(pts @ turn.T)
+    assert np.allclose(ups_turned, ups @ turn.T, atol=1e-9)
+    assert np.allclose(frames_turned, frames, atol=1e-5)
+    assert np.allclose(frames[4], to_network_frame(pts @ rotation_to_z(ups[4]).T), atol=1e-6)
+
+
+def test_choice_weighs_the_prior_against_confidence():
+    sure, unsure = np.full(100, 0.99), np.full(100, 0.6)
+    probs = np.stack([unsure] * 6)
+    assert choose_up(probs, np.array([0, 0, 50])) in (4, 5)  # equal confidence: the prior decides
+    probs[1] = sure
+    assert choose_up(probs, np.array([0, 0, 50])) == 1  # far surer labels outweigh it
+    assert choose_up(probs, np.array([0, 0, 50]), weight=0.0) in (4, 5)
+
+
+def test_rank_counts_find_the_up_axis_of_upright_clouds(rng):
+    tall = [rng.standard_normal((300, 3)) * [0.2, 0.3, 1.0] for _ in range(4)]
+    flat = [rng.standard_normal((300, 3)) * [1.0, 0.5, 0.05] for _ in range(3)]
+    counts = up_rank_counts(tall + flat, [0] * 4 + [3] * 3)
+    assert counts[0].tolist() == [0, 0, 4] and counts[3].tolist() == [3, 0, 0] and counts.sum() == 7
