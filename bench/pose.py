@@ -22,7 +22,7 @@ from model.classes import class_names
 from model.data.dataset import load_split, make_variant
 from model.evaluation.predict import candidate_probabilities
 from model.geometry.pose import LIKELIHOOD_WEIGHT, choose_up
-from model.inference import up_prior
+from model.inference import Segmenter, up_prior
 from model.metrics import object_ious, summarize
 from model.training.data import cached_subsets, take_subsets
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
@@ -48,6 +48,21 @@ def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, pr
     else:
         pick = [choose_up(p, prior[int(c)], weight) for p, c in zip(probs, class_ids, strict=True)]
     return summarize(ious[rows, pick], class_ids)
+
+
+def request_latency(weights: Path, split, repeats: int = 20) -> dict[str, float]:
+    """Median ms of Segmenter.segment (resample to network, the request path without HTTP) per orientation."""
+    segmenter = Segmenter.from_file(weights)
+    out = {}
+    for orientation in ("up", "any"):
+        segmenter.segment(split.points[0], int(split.class_ids[0]), orientation)  # warm-up
+        times = []
+        for i in range(repeats):
+            t = time.perf_counter()
+            segmenter.segment(split.points[i % len(split)], int(split.class_ids[i % len(split)]), orientation)
+            times.append(1000 * (time.perf_counter() - t))
+        out[orientation] = float(np.median(times))
+    return out
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -95,6 +110,13 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{oracle[-1].per_class[n]:.1f}" for n in names)
         + " |"
     )
+    latency = request_latency(args.weights, sets["test, SO(3)"][0])
+    lines += [
+        "",
+        f"Cost on the request path (`Segmenter.segment`, 20 test clouds, median, {torch.get_num_threads()} threads): "
+        f"orientation=up {latency['up']:.0f} ms, orientation=any {latency['any']:.0f} ms "
+        "(the six candidates share one mesh and run as one batch).",
+    ]
     text = "\n".join(lines) + "\n"
     args.out.write_text(text)
     print(text)

@@ -4,7 +4,8 @@
 
 The real objects are research-only and never enter the repository: this script reads them in
 place and prints a table. Their voxel grids have axes of their own, so the score is given for
-each choice of grid axis as "up", next to the floor of answering "nothing is graspable".
+each choice of grid axis as "up", and with the up axis left to the service (``orientation=any``),
+next to the floor of answering "nothing is graspable".
 """
 
 from __future__ import annotations
@@ -37,17 +38,20 @@ def main(argv: list[str] | None = None) -> int:
     objects = list(iter_objects(args.root))
     for name in dict.fromkeys(n for n, _, _ in objects):
         cls = resolve_class(name)
-        for axis in range(3):
+        for axis in (0, 1, 2, "any"):
             ious, gious, floors = [], [], []
             for _, pts, lab in (o for o in objects if o[0] == name):
-                seg = segmenter.segment(up_axis(pts, axis), cls.id)
+                if axis == "any":
+                    seg = segmenter.segment(pts, cls.id, orientation="any")
+                else:
+                    seg = segmenter.segment(up_axis(pts, axis), cls.id)
                 iou = object_iou(seg.labels, lab)
                 ious.append(iou.mean)
                 gious.append(iou.graspable)
                 floors.append(object_iou(np.zeros_like(lab), lab).mean)
+            label = "found (orientation=any)" if axis == "any" else f"grid axis {axis}"
             print(
-                f"| {name} | {len(ious)} | grid axis {axis} | {100 * np.mean(ious):.2f} | {100 * np.mean(gious):.2f} "
-                f"| {100 * np.mean(floors):.2f} |"
+                f"| {name} | {len(ious)} | {label} | {100 * np.mean(ious):.2f} | {100 * np.mean(gious):.2f} | {100 * np.mean(floors):.2f} |"
             )
     return 0
 
