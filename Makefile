@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 PORT ?= 8000
 
-.PHONY: install run test lint smoke dataset preview train train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
+.PHONY: install run test lint smoke dataset preview train train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,14 +35,17 @@ dataset: install  ## the default synthetic data set under data/ (about 20 s)
 preview: install
 	$(BIN)/graspseg-preview --out docs/preview.png
 
-train: dataset  ## the shipped model: a fine-tune from weights/checkpoints/ (resumable: add ARGS=--resume)
+train: dataset  ## the shipped model: the second fine-tune, from weights/checkpoints/ (resumable: add ARGS=--resume)
+	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage2.toml $(ARGS)
+
+train-stage1: dataset  ## the first fine-tune, which `make train` starts from (save its best.pt's model to weights/checkpoints/ to use it)
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune.toml $(ARGS)
 
-train-base: dataset  ## the 8-epoch run the fine-tune starts from; copy its last.pt to weights/checkpoints/ to use it
+train-base: dataset  ## the 8-epoch run the first fine-tune starts from; copy its last.pt to weights/checkpoints/ to use it
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
 
-export: install
-	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_finetune/best.pt --out weights/graspseg_dgcnn.pt
+export: dataset  ## needs the training split for the card's up-axis prior
+	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_finetune_stage2/best.pt --out weights/graspseg_dgcnn.pt
 
 evaluate: install
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
@@ -52,7 +55,7 @@ BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_knn_weighted dgcnn_me
 baselines: dataset  ## train the report's other methods, one after the other (resumable: ARGS=--resume)
 	for b in $(BASELINES); do $(BIN)/graspseg-train configs/partseg_$$b.toml $(ARGS) || exit 1; done
 
-export-baselines: install  ## export them to weights/baselines/ with their test-split metrics (the report has the rest)
+export-baselines: dataset  ## export them to weights/baselines/ with their test-split metrics (the report has the rest)
 	for b in $(BASELINES); do \
 	  $(BIN)/graspseg-export runs/partseg_$$b/best.pt --out weights/baselines/$$b.pt --name graspseg-$$b && \
 	  $(BIN)/graspseg-evaluate --weights weights/baselines/$$b.pt --data data --sets test --write-card || exit 1; done

@@ -4,7 +4,8 @@
 
 The validation split is put in random SO(3) poses (its own seed, not the test variant's); each
 shape is labelled under its six up candidates (model.geometry.pose), and the candidate is picked
-by the prior alone, by confidence alone, and by the prior plus confidence at a sweep of weights.
+by the prior alone, by confidence alone, and by the prior plus confidence at a sweep of weights,
+with and without passing over candidates whose graspable share is outside the class's range.
 The weight is chosen on validation only; the test SO(3) set is shown beside it, as is the oracle
 (the best candidate by true IoU), which bounds what any choice among these candidates can reach.
 """
@@ -21,7 +22,7 @@ import torch
 from model.classes import class_names
 from model.data.dataset import load_split, make_variant
 from model.evaluation.predict import candidate_probabilities
-from model.geometry.pose import LIKELIHOOD_WEIGHT, choose_up
+from model.geometry.pose import LIKELIHOOD_WEIGHT, UpPrior
 from model.inference import Segmenter, up_prior
 from model.metrics import object_ious, summarize
 from model.training.data import cached_subsets, take_subsets
@@ -29,6 +30,14 @@ from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 WEIGHTS = (0.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 VAL_SO3_SEED = 4321
+
+
+def shown(path: Path) -> str:
+    """A path as the command line in the repository root would give it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
 
 
 def per_candidate(network, card: dict, split, name: str, cache_dir: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -40,13 +49,14 @@ def per_candidate(network, card: dict, split, name: str, cache_dir: Path) -> tup
     return ious, probs
 
 
-def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, prior: np.ndarray, weight: float | None):
-    """gmIoU and class mIoUs of one rule; ``weight=None`` is confidence alone (a flat prior)."""
+def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, prior: UpPrior, weight: float | None, share: bool):
+    """gmIoU and class mIoUs of one rule; ``weight=None`` is confidence alone (a flat prior);
+    ``share``: candidates outside the class's graspable-share range are passed over."""
     rows = np.arange(len(ious))
+    used = prior if share else UpPrior(prior.rank_counts)
     if weight is None:
-        pick = [choose_up(p, np.zeros(3), 1.0) for p in probs]
-    else:
-        pick = [choose_up(p, prior[int(c)], weight) for p, c in zip(probs, class_ids, strict=True)]
+        used = UpPrior(np.zeros_like(prior.rank_counts), used.share_range)
+    pick = [used.choose(p, int(c), 1.0 if weight is None else weight) for p, c in zip(probs, class_ids, strict=True)]
     return summarize(ious[rows, pick], class_ids)
 
 
@@ -73,18 +83,20 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
     network, card = load_torchscript(args.weights)
-    prior = up_prior(card)
+    prior = up_prior(card, with_share=True)
     cache_dir = args.data / "cache"
     t0 = time.perf_counter()
     val = make_variant("so3", load_split(args.data / "val.npz"), seed=VAL_SO3_SEED)
     sets = {"validation, SO(3)": (val, "val_so3"), "test, SO(3)": (load_split(args.data / "test_so3.npz"), "test_so3")}
     results = {label: (*per_candidate(network, card, split, name, cache_dir), split.class_ids) for label, (split, name) in sets.items()}
-    rules = [("prior alone (weight 0)", 0.0), ("confidence alone", None)] + [(f"prior + {w:g} x confidence", w) for w in WEIGHTS[1:]]
+    rules = [("prior alone (weight 0)", 0.0, False), ("confidence alone", None, False)]
+    rules += [(f"prior + {w:g} x confidence", w, False) for w in WEIGHTS[1:]]
+    rules += [(f"prior + {w:g} x confidence, share in range", w, True) for w in WEIGHTS]
     names = class_names()
     lines = [
         "# Finding the up axis (`orientation=any`)",
         "",
-        f"Made by `python bench/pose.py --weights {args.weights}` (weights sha256 {card['sha256'][:16]}…), "
+        f"Made by `python bench/pose.py --weights {shown(args.weights)}` (weights sha256 {card['sha256'][:16]}…), "
         f"{time.perf_counter() - t0:.0f} s on this machine. gmIoU in percent; the validation split is put in random "
         f"poses with seed {VAL_SO3_SEED}. The service uses weight {LIKELIHOOD_WEIGHT:g} (model.geometry.pose), "
         "chosen on the validation column.",
@@ -92,8 +104,8 @@ def main(argv: list[str] | None = None) -> None:
         "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",
         "|---" * (len(results) + 2) + "|",
     ]
-    for label, weight in rules:
-        scores = [chosen_scores(ious, probs, cids, prior, weight) for ious, probs, cids in results.values()]
+    for label, weight, share in rules:
+        scores = [chosen_scores(ious, probs, cids, prior, weight, share) for ious, probs, cids in results.values()]
         test = scores[-1]
         lines.append(
             f"| {label} | "

@@ -100,7 +100,7 @@ def export(
 def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
     """The card's up-axis prior for ``orientation=any``, counted on the training split the
     network was trained on (model.geometry.pose.up_rank_counts)."""
-    from model.data.dataset import load_split
+    from model.data.dataset import graspable_share_table, load_split
 
     path = data_dir / "train.npz"
     if not path.exists():
@@ -110,8 +110,10 @@ def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
         raise SystemExit(f"{data_dir} holds data set seed {seed}, the checkpoint was trained on seed {dataset_seed}")
     split = load_split(path)
     counts = up_rank_counts(split.points, split.class_ids)
+    shares = {name: [round(low, 4), round(high, 4)] for name, _, low, high in graspable_share_table(split)}
     return {
         "up_rank_counts": {c.name: [int(v) for v in counts[c.id]] for c in CLASSES},
+        "graspable_share_range": shares,
         "likelihood_weight": LIKELIHOOD_WEIGHT,
         "source": f"principal axis nearest +z in the {len(split)} training clouds (model.geometry.pose)",
     }

@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from model.classes import CLASSES
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
-from model.geometry.pose import candidate_frames, choose_up
+from model.geometry.pose import UpPrior, candidate_frames
 from model.geometry.resample import nearest_sampled, resample_indices
 from model.network.dgcnn import class_part_scores
 from model.weights import load_torchscript
@@ -33,12 +34,17 @@ class Segmentation:
 ORIENTATIONS = ("up", "any")
 
 
-def up_prior(card: dict) -> np.ndarray:
-    """(classes, 3) up-axis counts from the card; flat for weights exported without them."""
-    from model.classes import CLASSES
-
-    counts = card.get("pose", {}).get("up_rank_counts", {})
-    return np.array([counts.get(c.name, [0, 0, 0]) for c in CLASSES], dtype=np.int64)
+def up_prior(card: dict, with_share: bool = False) -> UpPrior:
+    """The card's up-axis prior; flat for weights exported without it. ``with_share`` adds the
+    graspable-share ranges, a rule bench/pose.py measures but the service does not use: it
+    scored lower on validation (docs/pose.md)."""
+    pose = card.get("pose", {})
+    counts = pose.get("up_rank_counts", {})
+    shares = pose.get("graspable_share_range")
+    return UpPrior(
+        rank_counts=np.array([counts.get(c.name, [0, 0, 0]) for c in CLASSES], dtype=np.int64),
+        share_range=np.array([shares[c.name] for c in CLASSES], dtype=np.float64) if shares and with_share else None,
+    )
 
 
 class Segmenter:
@@ -85,7 +91,7 @@ class Segmenter:
         nbr = torch.from_numpy(nb.indices).unsqueeze(0).expand(n_frames, -1, -1)
         scores = class_part_scores(self.forward(pts, cls, nbr), cls)
         probs = torch.softmax(scores, dim=1)[:, 1].numpy()
-        chosen = 0 if n_frames == 1 else choose_up(probs, self.up_prior[class_id])
+        chosen = 0 if n_frames == 1 else self.up_prior.choose(probs, class_id)
         prob_sampled = probs[chosen]
         t3 = time.perf_counter()
         if len(points) == self.points and np.array_equal(idx, np.arange(self.points)):

@@ -9,11 +9,10 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 from model.classes import class_names
 from model.data.dataset import VARIANTS, Split, load_split
 from model.evaluation.predict import Network, predict_graspable, score
+from model.geometry.pose import UpPrior
 from model.metrics import SegmentationScores
 from model.training.data import cached_subsets, take_subsets
 
@@ -30,7 +29,7 @@ def evaluate_split(
     name: str,
     cache_dir: Path,
     points: int | None = None,
-    up_prior: np.ndarray | None = None,
+    up_prior: UpPrior | None = None,
 ) -> SegmentationScores:
     """Scores of one network on one split; neighbourhoods are cached under ``cache_dir`` by ``name``.
     With ``up_prior`` the pose is found first, as for the service's ``orientation=any``."""
@@ -47,7 +46,7 @@ def evaluate_sets(
     data_dir: Path,
     sets: tuple[str, ...] = EVAL_SETS,
     points: int | None = None,
-    up_prior: np.ndarray | None = None,
+    up_prior: UpPrior | None = None,
 ) -> dict[str, SegmentationScores]:
     """Scores of one network on each named split file that exists under ``data_dir``.
 

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from model.geometry.normalize import to_network_frame
-from model.geometry.pose import CANDIDATES, candidate_frames, choose_up
+from model.geometry.pose import CANDIDATES, UpPrior, candidate_frames
 from model.metrics import SegmentationScores, object_ious, summarize
 from model.network.dgcnn import class_part_scores
 
@@ -22,17 +22,17 @@ def predict_graspable(
     class_ids: np.ndarray,
     neighbours: np.ndarray,
     batch_size: int = 8,
-    up_prior: np.ndarray | None = None,
+    up_prior: UpPrior | None = None,
 ) -> np.ndarray:
     """(S, N, 3) points -> (S, N) graspable probability, softmax over the class's two parts.
 
-    With ``up_prior`` ((classes, 3) up-axis counts) the pose is taken as unknown and found as the
-    service does for ``orientation=any``: six candidate poses per shape, the most believable kept.
+    With ``up_prior`` the pose is taken as unknown and found as the service does for
+    ``orientation=any``: six candidate poses per shape, the most believable kept.
     """
     if up_prior is None:
         return _probabilities(network, np.stack([to_network_frame(p) for p in points]), class_ids, neighbours, batch_size)
     probs = candidate_probabilities(network, points, class_ids, neighbours, batch_size)
-    return np.stack([p[choose_up(p, up_prior[int(c)])] for p, c in zip(probs, class_ids, strict=True)])
+    return np.stack([p[up_prior.choose(p, int(c))] for p, c in zip(probs, class_ids, strict=True)])
 
 
 def candidate_probabilities(

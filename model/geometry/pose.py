@@ -12,6 +12,7 @@ of the cloud's shape, not its pose, so the answer does not depend on how the clo
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,6 +23,19 @@ CANDIDATES = 6
 # Weight of the labels' mean log-confidence against the log prior of the principal axis; chosen
 # on the validation split in random SO(3) poses (bench/pose.py prints the sweep).
 LIKELIHOOD_WEIGHT = 100.0
+
+
+@dataclass(frozen=True)
+class UpPrior:
+    """What the training split says about a class's pose and parts: (classes, 3) up-axis counts
+    by principal axis, and (classes, 2) least and greatest graspable share (None: not known)."""
+
+    rank_counts: np.ndarray
+    share_range: np.ndarray | None = None
+
+    def choose(self, probabilities: np.ndarray, class_id: int, weight: float = LIKELIHOOD_WEIGHT) -> int:
+        share = None if self.share_range is None else (float(self.share_range[class_id, 0]), float(self.share_range[class_id, 1]))
+        return choose_up(probabilities, self.rank_counts[class_id], weight, share)
 
 
 def principal_axes(points: np.ndarray) -> np.ndarray:
@@ -76,14 +90,28 @@ def up_rank_counts(clouds: Iterable[np.ndarray], class_ids: Iterable[int]) -> np
     return counts
 
 
-def choose_up(probabilities: np.ndarray, rank_counts: np.ndarray, weight: float = LIKELIHOOD_WEIGHT) -> int:
+def choose_up(
+    probabilities: np.ndarray,
+    rank_counts: np.ndarray,
+    weight: float = LIKELIHOOD_WEIGHT,
+    share_range: tuple[float, float] | None = None,
+) -> int:
     """The candidate (0..5) whose labels are most believable: log prior of its principal axis
     (counts smoothed by one) plus ``weight`` times the mean log-probability of the labels given.
 
-    ``probabilities`` is (6, N), the graspable probability under each candidate.
+    ``probabilities`` is (6, N), the graspable probability under each candidate. With
+    ``share_range`` (the class's least and greatest graspable share in training), candidates
+    whose labels fall outside it are passed over while any candidate falls inside. That catches a
+    mug on its side labelled "all body" with confidence, but over the validation split it cost
+    more than it saved (docs/pose.md), so the service leaves it out.
     """
     p = np.clip(np.asarray(probabilities, dtype=np.float64), 1e-7, 1 - 1e-7)
     confidence = np.log(np.maximum(p, 1.0 - p)).mean(axis=1)
     counts = np.asarray(rank_counts, dtype=np.float64) + 1.0
-    log_prior = np.repeat(np.log(counts / counts.sum()), 2)
-    return int(np.argmax(log_prior + weight * confidence))
+    score = np.repeat(np.log(counts / counts.sum()), 2) + weight * confidence
+    if share_range is not None:
+        share = (p > 0.5).mean(axis=1)
+        inside = (share >= share_range[0]) & (share <= share_range[1])
+        if inside.any():
+            score = np.where(inside, score, -np.inf)
+    return int(np.argmax(score))

@@ -1,4 +1,4 @@
-"""The shipped weights on the repo's example mug, the request path without HTTP."""
+"""The shipped weights on the repo's examples, the request path without HTTP."""
 
 import numpy as np
 import pytest
@@ -22,21 +22,23 @@ def mug():
     return cloud.points, cloud.labels.astype(bool)
 
 
-def test_upright_mug_is_segmented(shipped, mug):
-    points, truth = mug
-    assert object_iou(shipped.segment(points, 4).labels, truth).mean > 0.85
+@pytest.fixture(scope="module")
+def knife():
+    return np.load(EXAMPLES / "knife.npy").astype(np.float32), np.loadtxt(EXAMPLES / "knife_labels.txt").astype(bool)
+
+
+def test_upright_examples_are_segmented(shipped, mug, knife):
+    assert object_iou(shipped.segment(mug[0], 4).labels, mug[1]).mean > 0.85
+    assert object_iou(shipped.segment(knife[0], 3).labels, knife[1]).mean > 0.85
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_mug_in_an_unknown_pose_is_turned_upright_and_segmented(shipped, mug, seed):
-    points, truth = mug
+def test_knife_in_an_unknown_pose_is_turned_upright_and_segmented(shipped, knife, seed):
+    points, truth = knife
     turn = Rotation.random(random_state=seed).as_matrix()
-    turned = (points @ turn.T).astype(np.float32)
-    seg = shipped.segment(turned, 4, orientation="any")
+    seg = shipped.segment((points @ turn.T).astype(np.float32), 3, orientation="any")
     assert object_iou(seg.labels, truth).mean > 0.85
-    # a principal axis: on this mug (variances within 25% of each other) 23 degrees off its true up,
-    # within what the network copes with
-    assert np.dot(seg.up, turn @ [0, 0, 1]) > np.cos(np.radians(30))
+    assert np.dot(seg.up, turn @ [0, 0, 1]) > np.cos(np.radians(10))
 
 
 def test_unknown_orientation_value_is_refused(shipped, mug):

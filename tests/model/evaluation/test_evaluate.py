@@ -23,10 +23,14 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     assert set(as_metrics(results)["test"]["class_miou"]) == {"bottle", "eyeglasses", "headphones", "knife", "mug", "scissors"}
 
     card = {"pose": pose_prior(tmp_path, 0)}
-    counts = up_prior(card)
+    prior = up_prior(card, with_share=True)
+    assert up_prior(card).share_range is None
+    counts = prior.rank_counts
     assert counts.shape == (6, 3) and counts.sum() == 30 and (counts.sum(axis=1) == 5).all()
     assert counts[0, 2] == 5  # bottles stand on their longest axis
-    found = evaluate_sets(model, 20, "mesh", tmp_path, ("test_so3",), points=256, up_prior=counts)
+    assert prior.share_range.shape == (6, 2) and (0 < prior.share_range[:, 0]).all()
+    assert (prior.share_range[:, 0] <= prior.share_range[:, 1]).all() and (prior.share_range[:, 1] < 1).all()
+    found = evaluate_sets(model, 20, "mesh", tmp_path, ("test_so3",), points=256, up_prior=prior)
     assert tuple(found) == ("test_so3", POSE_FOUND) and 0.0 <= found[POSE_FOUND].gmiou <= 100.0
     with pytest.raises(SystemExit, match="seed"):
         pose_prior(tmp_path, 1)

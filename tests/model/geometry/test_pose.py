@@ -3,7 +3,15 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from model.geometry.normalize import to_network_frame
-from model.geometry.pose import candidate_frames, choose_up, principal_axes, rotation_to_z, up_candidates, up_rank_counts
+from model.geometry.pose import (
+    UpPrior,
+    candidate_frames,
+    choose_up,
+    principal_axes,
+    rotation_to_z,
+    up_candidates,
+    up_rank_counts,
+)
 
 
 def _skewed_cloud(rng, n=600):
@@ -55,3 +63,13 @@ def test_rank_counts_find_the_up_axis_of_upright_clouds(rng):
     flat = [rng.standard_normal((300, 3)) * [1.0, 0.5, 0.05] for _ in range(3)]
     counts = up_rank_counts(tall + flat, [0] * 4 + [3] * 3)
     assert counts[0].tolist() == [0, 0, 4] and counts[3].tolist() == [3, 0, 0] and counts.sum() == 7
+
+
+def test_candidates_whose_share_is_out_of_the_class_range_are_passed_over():
+    probs = np.full((6, 100), 0.02)  # five candidates: "nothing graspable", and sure of it
+    probs[3, :10] = 0.7  # one: 10% graspable, less sure
+    assert choose_up(probs, np.zeros(3)) != 3
+    assert choose_up(probs, np.zeros(3), share_range=(0.02, 0.2)) == 3
+    assert choose_up(probs, np.zeros(3), share_range=(0.5, 0.6)) != 3  # none inside: the range is ignored
+    prior = UpPrior(np.zeros((6, 3)), np.array([[0.02, 0.2]] * 6))
+    assert prior.choose(probs, 4) == 3 and UpPrior(np.zeros((6, 3))).choose(probs, 4) != 3
