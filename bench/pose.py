@@ -23,7 +23,7 @@ from model.classes import class_names
 from model.data.dataset import load_split, make_variant
 from model.evaluation.predict import candidate_probabilities
 from model.geometry.pose import LIKELIHOOD_WEIGHT, UpPrior
-from model.inference import Segmenter, up_prior
+from model.inference import Segmenter
 from model.metrics import object_ious, summarize
 from model.training.data import cached_subsets, take_subsets
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
@@ -60,9 +60,9 @@ def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, pr
     return summarize(ious[rows, pick], class_ids)
 
 
-def request_latency(weights: Path, split, repeats: int = 20) -> dict[str, float]:
+def request_latency(network, card: dict, split, repeats: int = 20) -> dict[str, float]:
     """Median ms of Segmenter.segment (resample to network, the request path without HTTP) per orientation."""
-    segmenter = Segmenter.from_file(weights)
+    segmenter = Segmenter(network, card)
     out = {}
     for orientation in ("up", "any"):
         segmenter.segment(split.points[0], int(split.class_ids[0]), orientation)  # warm-up
@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
     network, card = load_torchscript(args.weights)
-    prior = up_prior(card, with_share=True)
+    prior = UpPrior.from_card(card, with_share=True)
     cache_dir = args.data / "cache"
     t0 = time.perf_counter()
     val = make_variant("so3", load_split(args.data / "val.npz"), seed=VAL_SO3_SEED)
@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{oracle[-1].per_class[n]:.1f}" for n in names)
         + " |"
     )
-    latency = request_latency(args.weights, sets["test, SO(3)"][0])
+    latency = request_latency(network, card, sets["test, SO(3)"][0])
     lines += [
         "",
         f"Cost on the request path (`Segmenter.segment`, 20 test clouds, median, {torch.get_num_threads()} threads): "

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from model.classes import CLASSES
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
@@ -34,19 +33,6 @@ class Segmentation:
 ORIENTATIONS = ("up", "any")
 
 
-def up_prior(card: dict, with_share: bool = False) -> UpPrior:
-    """The card's up-axis prior; flat for weights exported without it. ``with_share`` adds the
-    graspable-share ranges, a rule bench/pose.py measures but the service does not use: it
-    scored lower on validation (docs/pose.md)."""
-    pose = card.get("pose", {})
-    counts = pose.get("up_rank_counts", {})
-    shares = pose.get("graspable_share_range")
-    return UpPrior(
-        rank_counts=np.array([counts.get(c.name, [0, 0, 0]) for c in CLASSES], dtype=np.int64),
-        share_range=np.array([shares[c.name] for c in CLASSES], dtype=np.float64) if shares and with_share else None,
-    )
-
-
 class Segmenter:
     """Wraps one loaded network and the card's settings (points, k, neighbourhood)."""
 
@@ -59,7 +45,7 @@ class Segmenter:
         self.k = int(card["k"])
         self.method = card["neighbourhood"]["method"]
         self.alpha = float(card["neighbourhood"].get("alpha", 2.0))
-        self.up_prior = up_prior(card)
+        self.up_prior = UpPrior.from_card(card)
 
     @classmethod
     def from_file(cls, weights: Path) -> Segmenter:

@@ -89,7 +89,6 @@ def as_metrics(results: dict[str, SegmentationScores]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from model.inference import up_prior
     from model.weights import DEFAULT_WEIGHTS, card_path, load_torchscript
 
     parser = argparse.ArgumentParser(description="Evaluate exported weights on the test split and its variants.")
@@ -102,7 +101,7 @@ def main(argv: list[str] | None = None) -> None:
     if not (args.data / "test.npz").exists():
         raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
     network, card = load_torchscript(args.weights)
-    prior = up_prior(card) if "pose" in card else None
+    prior = UpPrior.from_card(card) if "pose" in card else None
     results = evaluate_sets(network, int(card["k"]), card["neighbourhood"]["method"], args.data, tuple(args.sets), up_prior=prior)
     print(f"weights {args.weights} sha256 {card['sha256']}")
     print(table(results))

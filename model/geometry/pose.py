@@ -15,8 +15,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from model.classes import NUM_CLASSES
+from model.classes import CLASSES, NUM_CLASSES
 from model.geometry.normalize import to_network_frame
 
 CANDIDATES = 6
@@ -32,6 +33,19 @@ class UpPrior:
 
     rank_counts: np.ndarray
     share_range: np.ndarray | None = None
+
+    @classmethod
+    def from_card(cls, card: dict, with_share: bool = False) -> UpPrior:
+        """The weights card's prior (written by model.export.pose_prior); flat for weights exported
+        without it. ``with_share`` adds the graspable-share ranges, a rule bench/pose.py measures
+        but the service does not use: it scored lower on validation (docs/pose.md)."""
+        pose = card.get("pose", {})
+        counts = pose.get("up_rank_counts", {})
+        shares = pose.get("graspable_share_range")
+        return cls(
+            rank_counts=np.array([counts.get(c.name, [0, 0, 0]) for c in CLASSES], dtype=np.int64),
+            share_range=np.array([shares[c.name] for c in CLASSES], dtype=np.float64) if shares and with_share else None,
+        )
 
     def choose(self, probabilities: np.ndarray, class_id: int, weight: float = LIKELIHOOD_WEIGHT) -> int:
         share = None if self.share_range is None else (float(self.share_range[class_id, 0]), float(self.share_range[class_id, 1]))
@@ -59,15 +73,7 @@ def up_candidates(points: np.ndarray) -> np.ndarray:
 
 def rotation_to_z(up: np.ndarray) -> np.ndarray:
     """A proper rotation taking the unit vector ``up`` to +z (yaw is fixed later by the frame)."""
-    u = np.asarray(up, dtype=np.float64)
-    u = u / np.linalg.norm(u)
-    z = np.array([0.0, 0.0, 1.0])
-    v = np.cross(u, z)
-    s, c = float(np.linalg.norm(v)), float(u @ z)
-    if s < 1e-9:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.eye(3) + vx + vx @ vx * ((1.0 - c) / s**2)
+    return Rotation.align_vectors([[0.0, 0.0, 1.0]], [np.asarray(up, dtype=np.float64)])[0].as_matrix()
 
 
 def candidate_frames(unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from model.inference import Segmenter
-from model.io.pointcloud import read_point_cloud
+from model.io.pointcloud import read_labels, read_point_cloud
 from model.metrics import object_iou
 from model.weights import DEFAULT_WEIGHTS
 from tests.conftest import EXAMPLES
@@ -24,7 +24,8 @@ def mug():
 
 @pytest.fixture(scope="module")
 def knife():
-    return np.load(EXAMPLES / "knife.npy").astype(np.float32), np.loadtxt(EXAMPLES / "knife_labels.txt").astype(bool)
+    points = read_point_cloud((EXAMPLES / "knife.npy").read_bytes(), "knife.npy").points
+    return points, read_labels((EXAMPLES / "knife_labels.txt").read_bytes(), "knife_labels.txt").astype(bool)
 
 
 def test_upright_examples_are_segmented(shipped, mug, knife):

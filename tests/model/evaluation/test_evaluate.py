@@ -6,7 +6,7 @@ from model.data.dataset import build_dataset
 from model.evaluation.evaluate import EVAL_SETS, POSE_FOUND, as_metrics, evaluate_sets, table
 from model.evaluation.predict import predict_graspable, score
 from model.export import pose_prior
-from model.inference import up_prior
+from model.geometry.pose import UpPrior
 from model.network.dgcnn import DGCNNPartSeg
 
 
@@ -23,8 +23,8 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     assert set(as_metrics(results)["test"]["class_miou"]) == {"bottle", "eyeglasses", "headphones", "knife", "mug", "scissors"}
 
     card = {"pose": pose_prior(tmp_path, 0)}
-    prior = up_prior(card, with_share=True)
-    assert up_prior(card).share_range is None
+    prior = UpPrior.from_card(card, with_share=True)
+    assert UpPrior.from_card(card).share_range is None
     counts = prior.rank_counts
     assert counts.shape == (6, 3) and counts.sum() == 30 and (counts.sum(axis=1) == 5).all()
     assert counts[0, 2] == 5  # bottles stand on their longest axis
