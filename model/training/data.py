@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from model.classes import resolve_class
 from model.data.augment import augment
 from model.data.dataset import Split, perturb_shape
 from model.geometry.neighbourhood import neighbourhood
@@ -114,6 +115,19 @@ def take_subsets(split: Split, cache: CachedSubsets) -> tuple[np.ndarray, np.nda
     return points, np.take_along_axis(split.labels, subset, axis=1)
 
 
+def epoch_order(split: Split, rng: np.random.Generator, class_repeat: dict[str, int] | None = None, shuffle: bool = True) -> np.ndarray:
+    """The shape indices one epoch visits. ``class_repeat`` (class name -> times per epoch) lets a
+    class the network finds hard be seen more often without making copies of its shapes: each
+    visit still draws its own cloud and augmentation."""
+    repeats = np.ones(len(split), dtype=np.int64)
+    for name, times in (class_repeat or {}).items():
+        if times < 1:
+            raise ValueError(f"class_repeat for {name!r} must be at least 1, got {times}")
+        repeats[split.class_ids == resolve_class(name).id] = int(times)
+    order = np.repeat(np.arange(len(split)), repeats)
+    return rng.permutation(order) if shuffle else order
+
+
 def batches(
     split: Split,
     cache: CachedSubsets,
@@ -122,12 +136,13 @@ def batches(
     augmentation: dict | None,
     shuffle: bool = True,
     resampled: CachedClouds | None = None,
+    class_repeat: dict[str, int] | None = None,
 ):
     """Yield (points (B,3,P), class ids (B,), neighbours (B,P,k), labels (B,P)) tensors.
 
     Each shape contributes one of its cached subsets or resampled clouds, drawn uniformly.
     """
-    order = rng.permutation(len(split)) if shuffle else np.arange(len(split))
+    order = epoch_order(split, rng, class_repeat, shuffle)
     n_subsets = cache.subsets.shape[1]
     n_choices = n_subsets + (resampled.points.shape[1] if resampled is not None and shuffle else 0)
     for start in range(0, len(order), batch_size):

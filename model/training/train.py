@@ -25,7 +25,7 @@ from model.data.dataset import load_split
 from model.evaluation.predict import predict_graspable, score
 from model.network.build import build_network
 from model.network.dgcnn import class_part_scores
-from model.training.data import batches, cached_resampled, cached_subsets, take_subsets
+from model.training.data import batches, cached_resampled, cached_subsets, epoch_order, take_subsets
 from model.training.loss import class_loss_weights, weighted_part_loss
 
 
@@ -128,10 +128,11 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
         extra = resampled if resampled is not None and resampled.points.shape[2] == phase["points"] else None
         model.train()
         started = time.perf_counter()
-        steps = math.ceil(len(train_split) / phase["batch"])
+        class_repeat = config.get("class_repeat")
+        steps = math.ceil(len(epoch_order(train_split, rng, class_repeat, shuffle=False)) / phase["batch"])
         losses, correct, seen = [], 0, 0
         bar = tqdm(
-            batches(train_split, cache, phase["batch"], rng, config["augmentation"], resampled=extra),
+            batches(train_split, cache, phase["batch"], rng, config["augmentation"], resampled=extra, class_repeat=class_repeat),
             total=steps,
             desc=f"epoch {epoch + 1}/{total_epochs}",
         )

@@ -1,11 +1,12 @@
 import csv
 
 import numpy as np
+import pytest
 import torch
 
 from model.data.dataset import build_dataset, load_split
 from model.network.dgcnn import DGCNNPartSeg, class_part_scores
-from model.training.data import batches, cached_resampled, cached_subsets
+from model.training.data import batches, cached_resampled, cached_subsets, epoch_order
 from model.training.loss import class_loss_weights, weighted_part_loss
 from model.training.train import load_config, train
 
@@ -109,3 +110,20 @@ def test_a_fine_tune_starts_from_init_from_with_a_fresh_log(tmp_path):
     start, after = torch.load(base / "last.pt", weights_only=False)["model"], torch.load(run / "last.pt", weights_only=False)["model"]
     assert start.keys() == after.keys() and all(torch.equal(start[key], after[key]) for key in start)
     assert [r["epoch"] for r in csv.DictReader(open(run / "log.csv"))] == ["1"]
+
+
+def test_class_repeat_visits_a_hard_class_more_often_each_epoch(tmp_path):
+    build_dataset(tmp_path, seed=0, per_class=7, variants=False)
+    split = load_split(tmp_path / "train.npz")
+    rng = np.random.default_rng(0)
+    plain = epoch_order(split, rng)
+    assert sorted(plain.tolist()) == list(range(len(split)))
+    order = epoch_order(split, rng, {"eyeglasses": 3})
+    visits = np.bincount(order, minlength=len(split))
+    eyeglasses = split.class_ids == 1
+    assert eyeglasses.any() and (visits[eyeglasses] == 3).all() and (visits[~eyeglasses] == 1).all()
+    cache = cached_subsets(split, "train", 128, 1, 20, "mesh", tmp_path / "cache")
+    seen = sum(len(cls) for _pts, cls, _nbr, _lab in batches(split, cache, 8, rng, None, class_repeat={"eyeglasses": 3}))
+    assert seen == len(order)
+    with pytest.raises(ValueError, match="at least 1"):
+        epoch_order(split, rng, {"mug": 0})
