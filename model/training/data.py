@@ -116,9 +116,13 @@ def take_subsets(split: Split, cache: CachedSubsets) -> tuple[np.ndarray, np.nda
 
 
 def epoch_order(split: Split, rng: np.random.Generator, class_repeat: dict[str, int] | None = None, shuffle: bool = True) -> np.ndarray:
-    """The shape indices one epoch visits. ``class_repeat`` (class name -> times per epoch) lets a
-    class the network finds hard be seen more often without making copies of its shapes: each
-    visit still draws its own cloud and augmentation."""
+    """The shape indices one epoch visits.
+
+    Eyeglasses hold most of what the network still gets wrong (those with folded temples score
+    about 60 on the training split while the rest score 94), and one visit per epoch gives them
+    too little of the gradient. ``class_repeat`` (class name -> visits per epoch) lets a class be
+    seen more often without copying its shapes: each visit draws its own cloud and augmentation.
+    """
     repeats = np.ones(len(split), dtype=np.int64)
     for name, times in (class_repeat or {}).items():
         if times < 1:
@@ -136,13 +140,15 @@ def batches(
     augmentation: dict | None,
     shuffle: bool = True,
     resampled: CachedClouds | None = None,
-    class_repeat: dict[str, int] | None = None,
+    order: np.ndarray | None = None,
 ):
     """Yield (points (B,3,P), class ids (B,), neighbours (B,P,k), labels (B,P)) tensors.
 
     Each shape contributes one of its cached subsets or resampled clouds, drawn uniformly.
+    ``order`` (from ``epoch_order``) is the shapes to visit; by default each once.
     """
-    order = epoch_order(split, rng, class_repeat, shuffle)
+    if order is None:
+        order = epoch_order(split, rng, shuffle=shuffle)
     n_subsets = cache.subsets.shape[1]
     n_choices = n_subsets + (resampled.points.shape[1] if resampled is not None and shuffle else 0)
     for start in range(0, len(order), batch_size):

@@ -120,7 +120,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
     val_pts, val_labels = take_subsets(val_split, val_cache)
     kinds = list(config["augmentation"].get("resample", []))
     resampled = cached_resampled(train_split, "train", kinds, k, method, cache_dir, seed=config["seed"]) if kinds else None
-    fields = ["epoch", "points", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], "seconds"]
+    fields = ["epoch", "points", "visits", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], "seconds"]
     for epoch in range(start_epoch, total_epochs):
         phase = phase_of(config, epoch)
         cache = cached_subsets(train_split, "train", phase["points"], phase["subsets"], k, method, cache_dir, seed=config["seed"])
@@ -128,11 +128,11 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
         extra = resampled if resampled is not None and resampled.points.shape[2] == phase["points"] else None
         model.train()
         started = time.perf_counter()
-        class_repeat = config.get("class_repeat")
-        steps = math.ceil(len(epoch_order(train_split, rng, class_repeat, shuffle=False)) / phase["batch"])
+        order = epoch_order(train_split, rng, config.get("class_repeat"))
+        steps = math.ceil(len(order) / phase["batch"])
         losses, correct, seen = [], 0, 0
         bar = tqdm(
-            batches(train_split, cache, phase["batch"], rng, config["augmentation"], resampled=extra, class_repeat=class_repeat),
+            batches(train_split, cache, phase["batch"], rng, config["augmentation"], resampled=extra, order=order),
             total=steps,
             desc=f"epoch {epoch + 1}/{total_epochs}",
         )
@@ -157,6 +157,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
         row = {
             "epoch": epoch + 1,
             "points": phase["points"],
+            "visits": len(order),
             "lr": f"{optimizer.param_groups[0]['lr']:.6f}",
             "train_loss": f"{np.mean(losses) if losses else float('nan'):.5f}",
             "train_acc": f"{correct / max(seen, 1):.4f}",

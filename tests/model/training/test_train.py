@@ -60,11 +60,14 @@ def test_training_command_writes_checkpoints_log_and_resumes(tmp_path):
     cfg_path = tmp_path / "tiny.toml"
     cfg_path.write_text(TINY)
     config = load_config(cfg_path)
+    config["class_repeat"] = {"eyeglasses": 2}
     run = train(config, tmp_path / "runs", tmp_path / "data", max_steps=2)
     for name in ("best.pt", "last.pt", "log.csv", "curves.png"):
         assert (run / name).exists(), name
     rows = list(csv.DictReader(open(run / "log.csv")))
     assert [r["epoch"] for r in rows] == ["1", "2"]
+    split = load_split(tmp_path / "data" / "train.npz")
+    assert {r["visits"] for r in rows} == {str(len(split) + int((split.class_ids == 1).sum()))}
     config["phases"][0]["epochs"] = 3
     train(config, tmp_path / "runs", tmp_path / "data", resume=True, max_steps=1)
     rows = list(csv.DictReader(open(run / "log.csv")))
@@ -123,7 +126,7 @@ def test_class_repeat_visits_a_hard_class_more_often_each_epoch(tmp_path):
     eyeglasses = split.class_ids == 1
     assert eyeglasses.any() and (visits[eyeglasses] == 3).all() and (visits[~eyeglasses] == 1).all()
     cache = cached_subsets(split, "train", 128, 1, 20, "mesh", tmp_path / "cache")
-    seen = sum(len(cls) for _pts, cls, _nbr, _lab in batches(split, cache, 8, rng, None, class_repeat={"eyeglasses": 3}))
+    seen = sum(len(cls) for _pts, cls, _nbr, _lab in batches(split, cache, 8, rng, None, order=order))
     assert seen == len(order)
     with pytest.raises(ValueError, match="at least 1"):
         epoch_order(split, rng, {"mug": 0})
