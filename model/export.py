@@ -119,6 +119,23 @@ def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
     }
 
 
+def training_lineage(config: dict) -> list[dict]:
+    """The runs a fine-tune was initialised from, nearest first, each with its config, epochs and
+    wall time: the shipped model is a chain of fine-tunes, and its card should account for all
+    of them, not only the last. A checkpoint that is not on disk is named and ends the chain."""
+    chain: list[dict] = []
+    source = config.get("init_from")
+    while source:
+        if not Path(source).exists():
+            chain.append({"checkpoint": source, "missing": "not on disk when these weights were exported"})
+            break
+        base = torch.load(source, weights_only=False, map_location="cpu")
+        base_config = base.get("config", {})
+        chain.append({"checkpoint": source, "config": base_config, "epochs": base["epoch"] + 1, "wall_time_s": round(base["elapsed"])})
+        source = base_config.get("init_from")
+    return chain
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Export a training checkpoint to weights/ with its card.")
     parser.add_argument("checkpoint", type=Path)
@@ -151,15 +168,10 @@ def main(argv: list[str] | None = None) -> None:
         "dataset_seed": config["dataset_seed"],
         "pose": pose_prior(args.data, config["dataset_seed"]),
     }
-    if config.get("init_from"):
-        base = torch.load(config["init_from"], weights_only=False, map_location="cpu")
-        fields["training"]["initialised_from"] = {
-            "checkpoint": config["init_from"],
-            "config": base["config"],
-            "epochs": base["epoch"] + 1,
-            "wall_time_s": round(base["elapsed"]),
-        }
-        fields["training"]["total_wall_time_s"] = round(base["elapsed"] + state["elapsed"])
+    lineage = training_lineage(config)
+    if lineage:
+        fields["training"]["initialised_from"] = lineage
+        fields["training"]["total_wall_time_s"] = round(state["elapsed"] + sum(stage.get("wall_time_s", 0) for stage in lineage))
     card = export(model, args.out, fields, version=args.version, name=args.name)
     print(f"wrote {args.out} sha256 {card['sha256']} and {card_path(args.out)}")
     print(f"next: graspseg-evaluate --weights {args.out} --write-card (adds the test metrics to the card)")

@@ -4,7 +4,7 @@ import warnings
 import pytest
 import torch
 
-from model.export import example_inputs
+from model.export import example_inputs, training_lineage
 from model.network.dgcnn import DGCNNPartSeg
 from model.weights import WeightsError, load_torchscript
 
@@ -46,3 +46,14 @@ def test_tampered_file_is_refused(random_weights, tmp_path):
         load_torchscript(tmp_path / "nocard.pt")
     card = json.loads(random_weights.with_suffix(".json").read_text())
     assert len(card["sha256"]) == 64
+
+
+def test_the_card_accounts_for_every_run_in_a_chain_of_fine_tunes(tmp_path):
+    base, first = tmp_path / "base.pt", tmp_path / "first.pt"
+    torch.save({"epoch": 7, "elapsed": 300.4, "config": {"name": "base", "init_from": str(tmp_path / "gone.pt")}}, base)
+    torch.save({"epoch": 3, "elapsed": 100.0, "config": {"name": "first", "init_from": str(base)}}, first)
+    chain = training_lineage({"name": "second", "init_from": str(first)})
+    assert [stage.get("config", {}).get("name") for stage in chain] == ["first", "base", None]
+    assert [stage.get("epochs") for stage in chain] == [4, 8, None]
+    assert chain[1]["wall_time_s"] == 300 and "not on disk" in chain[2]["missing"]
+    assert training_lineage({"name": "from scratch"}) == []
