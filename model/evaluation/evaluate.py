@@ -9,11 +9,13 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
 from model.classes import class_names
 from model.data.dataset import VARIANTS, Split, load_split
 from model.evaluation.predict import Network, predict_graspable, score
 from model.geometry.pose import UpPrior
-from model.metrics import SegmentationScores
+from model.metrics import SegmentationScores, summarize
 from model.training.data import cached_subsets, take_subsets
 
 EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
@@ -39,6 +41,22 @@ def evaluate_split(
     return score(probs, labels, split.class_ids)
 
 
+def cached_scores(
+    network: Network, card: dict, split: Split, name: str, cache_dir: Path, points: int | None, use_cache: bool = True
+) -> tuple[SegmentationScores, bool]:
+    """Scores of exported weights on one set, kept under ``cache_dir`` by the weights' sha256 and
+    the set's fingerprint, so a rerun, or the report after ``graspseg-evaluate``, evaluates only
+    what it has not seen. Returns the scores and whether they came from the cache."""
+    path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_{split.fingerprint()}_p{points or split.points.shape[1]}.npz"
+    if use_cache and path.exists():
+        with np.load(path) as z:
+            return summarize(z["per_object"], z["class_ids"]), True
+    scores = evaluate_split(network, int(card["k"]), card["neighbourhood"]["method"], split, name, cache_dir, points)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    np.savez(path, per_object=scores.per_object, class_ids=scores.class_ids)
+    return scores, False
+
+
 def evaluate_sets(
     network: Network,
     k: int,
@@ -47,18 +65,24 @@ def evaluate_sets(
     sets: tuple[str, ...] = EVAL_SETS,
     points: int | None = None,
     up_prior: UpPrior | None = None,
+    card: dict | None = None,
 ) -> dict[str, SegmentationScores]:
     """Scores of one network on each named split file that exists under ``data_dir``.
 
     ``points`` below the stored 2,048 evaluates on a fixed random subset of each shape. With
-    ``up_prior`` the SO(3) set is scored a second time with the pose found (``POSE_FOUND``).
+    ``up_prior`` the SO(3) set is scored a second time with the pose found (``POSE_FOUND``). With
+    the weights' ``card`` the plain sets' scores are cached by sha256 (``cached_scores``); the
+    pose-found row is always computed, as it depends on the card's prior and the code's weight.
     """
     out = {}
     for name in sets:
         path = data_dir / f"{name}.npz"
         if path.exists():
             split = load_split(path)
-            out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points)
+            if card is not None:
+                out[name] = cached_scores(network, card, split, name, data_dir / "cache", points)[0]
+            else:
+                out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points)
             if name == "test_so3" and up_prior is not None:
                 out[POSE_FOUND] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, up_prior)
     return out
@@ -102,7 +126,8 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
     network, card = load_torchscript(args.weights)
     prior = UpPrior.from_card(card) if "pose" in card else None
-    results = evaluate_sets(network, int(card["k"]), card["neighbourhood"]["method"], args.data, tuple(args.sets), up_prior=prior)
+    k, method = int(card["k"]), card["neighbourhood"]["method"]
+    results = evaluate_sets(network, k, method, args.data, tuple(args.sets), up_prior=prior, card=card)
     print(f"weights {args.weights} sha256 {card['sha256']}")
     print(table(results))
     if args.json:

@@ -25,7 +25,7 @@ import torch
 from model.classes import CLASSES
 from model.data.dataset import Split, load_split
 from model.data.realdata import DEFAULT_ROOT, UP_AXIS, realdata_split
-from model.evaluation.evaluate import EVAL_SETS, evaluate_split, scores_table
+from model.evaluation.evaluate import EVAL_SETS, cached_scores, scores_table
 from model.evaluation.figures import box_plots, prediction_grid
 from model.evaluation.predict import predict_graspable
 from model.evaluation.statistics import dunnett_vs_control, f_test_variances, one_way_anova, unpaired_t_test
@@ -83,21 +83,6 @@ def predictions(network, card: dict, split: Split, per_class: int) -> tuple[np.n
     nbr = np.stack([neighbourhood(p, int(card["k"]), card["neighbourhood"]["method"]).indices for p in chosen.points])
     probs = predict_graspable(network, chosen.points, chosen.class_ids, nbr)
     return chosen, (probs > 0.5).astype(np.uint8)
-
-
-def cached_scores(
-    network, card: dict, split: Split, name: str, cache_dir: Path, points: int | None, use_cache: bool = True
-) -> tuple[SegmentationScores, bool]:
-    """Scores of one model on one set, kept under ``cache_dir`` by the weights' sha256, so a rerun
-    (or a report that adds one method) evaluates only what it has not seen."""
-    path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_{split.fingerprint()}_p{points or split.points.shape[1]}.npz"
-    if use_cache and path.exists():
-        with np.load(path) as z:
-            return summarize(z["per_object"], z["class_ids"]), True
-    scores = evaluate_split(network, int(card["k"]), card["neighbourhood"]["method"], split, name, cache_dir, points)
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    np.savez(path, per_object=scores.per_object, class_ids=scores.class_ids)
-    return scores, False
 
 
 def evaluated(seconds: float, reused: int, sets: int) -> str:

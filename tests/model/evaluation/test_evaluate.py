@@ -35,6 +35,15 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     with pytest.raises(SystemExit, match="seed"):
         pose_prior(tmp_path, 1)
 
+    # exported weights (a card with a sha256) have their scores kept, for the report to reuse
+    card = {"sha256": "ab" * 32, "k": 20, "neighbourhood": {"method": "mesh"}}
+    cached = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card)
+    assert cached["test"].gmiou == pytest.approx(results["test"].gmiou)
+    kept = list((tmp_path / "cache").glob("scores_abababababababab_test_*_p256.npz"))
+    assert len(kept) == 1
+    np.savez(kept[0], per_object=np.zeros(30), class_ids=np.repeat(np.arange(6), 5))
+    assert evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card)["test"].gmiou == 0.0
+
 
 def test_perfect_scores_reach_100():
     labels = np.array([[0, 1, 1, 0]] * 2)
