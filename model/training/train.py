@@ -80,6 +80,24 @@ def plot_curves(log_path: Path, out: Path) -> None:
     plt.close(fig)
 
 
+def append_log(path: Path, fields: list[str], row: dict) -> None:
+    """Add one epoch's row to the CSV log. A run resumed by a newer version of this code may log
+    more columns than its file has; the file is then rewritten under the new header (old rows
+    leave the new columns empty) instead of appending rows that no longer line up."""
+    rows: list[dict] = []
+    rewrite = not path.exists()
+    if not rewrite:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames != fields:
+                rows, rewrite = list(reader), True
+    with open(path, "w" if rewrite else "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields, restval="", extrasaction="ignore")
+        if rewrite:
+            writer.writeheader()
+        writer.writerows([*rows, row])
+
+
 def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, max_steps: int | None = None) -> Path:
     """Train per ``config``; returns the run folder holding best.pt, last.pt, log.csv, curves.png."""
     torch.set_num_threads(int(config.get("threads", 2)))
@@ -165,12 +183,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             **{f"val_{n}": f"{v:.2f}" for n, v in scores.per_class.items()},
             "seconds": f"{elapsed:.0f}",
         }
-        new_file = not log_path.exists()
-        with open(log_path, "a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=fields)
-            if new_file:
-                writer.writeheader()
-            writer.writerow(row)
+        append_log(log_path, fields, row)
         print(json.dumps(row))
         state = {
             "model": model.state_dict(),

@@ -8,7 +8,7 @@ from model.data.dataset import build_dataset, load_split
 from model.network.dgcnn import DGCNNPartSeg, class_part_scores
 from model.training.data import batches, cached_resampled, cached_subsets, epoch_order
 from model.training.loss import class_loss_weights, weighted_part_loss
-from model.training.train import load_config, train
+from model.training.train import append_log, load_config, train
 
 TINY = """
 name = "tiny"
@@ -130,3 +130,16 @@ def test_class_repeat_visits_a_hard_class_more_often_each_epoch(tmp_path):
     assert seen == len(order)
     with pytest.raises(ValueError, match="at least 1"):
         epoch_order(split, rng, {"mug": 0})
+
+
+def test_a_log_written_with_fewer_columns_is_rewritten_under_the_new_header(tmp_path):
+    log = tmp_path / "log.csv"
+    log.write_text("epoch,lr\n1,0.1\n")
+    append_log(log, ["epoch", "visits", "lr"], {"epoch": 2, "visits": 9, "lr": 0.05})
+    append_log(log, ["epoch", "visits", "lr"], {"epoch": 3, "visits": 9, "lr": 0.01})
+    rows = list(csv.DictReader(open(log)))
+    assert rows == [
+        {"epoch": "1", "visits": "", "lr": "0.1"},
+        {"epoch": "2", "visits": "9", "lr": "0.05"},
+        {"epoch": "3", "visits": "9", "lr": "0.01"},
+    ]
