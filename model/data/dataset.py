@@ -41,6 +41,17 @@ class Split:
     def __len__(self) -> int:
         return len(self.class_ids)
 
+    def take(self, keep: np.ndarray) -> Split:
+        """The shapes at indices ``keep``, in that order (a report's or an analysis's subset)."""
+        return Split(
+            self.points[keep],
+            self.labels[keep],
+            self.class_ids[keep],
+            self.seeds[keep],
+            self.scales[keep],
+            [self.params[i] for i in keep],
+        )
+
     def fingerprint(self) -> str:
         """A short hash of the points and labels, for cache file names: caches are keyed by what
         they were computed from, so a changed generator can never reuse a stale one."""

@@ -62,14 +62,7 @@ def first_per_class(split: Split, per_class: int | None) -> Split:
         return split
     keep = np.concatenate([np.flatnonzero(split.class_ids == c.id)[:per_class] for c in CLASSES])
     keep.sort()
-    return Split(
-        split.points[keep],
-        split.labels[keep],
-        split.class_ids[keep],
-        split.seeds[keep],
-        split.scales[keep],
-        [split.params[i] for i in keep],
-    )
+    return split.take(keep)
 
 
 def floor_scores(split: Split) -> SegmentationScores:

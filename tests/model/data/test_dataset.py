@@ -39,6 +39,10 @@ def test_files_round_trip_and_share_table(tmp_path):
     assert len(split.params) == len(split) and len(split.params[0]) >= 6
     rows = graspable_share_table(split)
     assert len(rows) == 6 and all(0 < lo <= mean <= hi < 1 for _, mean, lo, hi in rows)
+    part = split.take(np.array([5, 0]))
+    assert len(part) == 2 and part.params == [split.params[5], split.params[0]]
+    assert np.array_equal(part.points[0], split.points[5]) and part.seeds[1] == split.seeds[0]
+    assert part.fingerprint() != split.fingerprint()
 
 
 def test_variants_are_deterministic_and_perturbed(tmp_path):
