@@ -20,9 +20,9 @@ from scipy.spatial import cKDTree
 
 from model.classes import resolve_class
 from model.data.dataset import load_split
-from model.evaluation.predict import predict_graspable, score
+from model.evaluation.evaluate import split_probabilities
+from model.evaluation.predict import score
 from model.geometry.normalize import normalize_points
-from model.training.data import cached_subsets, take_subsets
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 FOLDED_DEG = 60.0
@@ -52,9 +52,8 @@ def main(argv: list[str] | None = None) -> None:
     split = load_split(args.data / f"{args.split}.npz")
     if args.classes:
         split = split.take(np.flatnonzero(np.isin(split.class_ids, [resolve_class(c).id for c in args.classes])))
-    cache = cached_subsets(split, args.split, int(card["points"]), 1, int(card["k"]), card["neighbourhood"]["method"], args.data / "cache")
-    points, labels = take_subsets(split, cache)
-    probs = predict_graspable(network, points, split.class_ids, cache.neighbours[:, 0])
+    k, method = int(card["k"]), card["neighbourhood"]["method"]
+    points, labels, probs = split_probabilities(network, k, method, split, args.split, args.data / "cache", int(card["points"]))
     scores = score(probs, labels, split.class_ids)
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
     print("class mIoU: " + ", ".join(f"{name} {value:.2f}" for name, value in scores.per_class.items()))

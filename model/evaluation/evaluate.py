@@ -23,6 +23,24 @@ EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
 POSE_FOUND = "test_so3_orientation_any"
 
 
+def split_probabilities(
+    network: Network,
+    k: int,
+    method: str,
+    split: Split,
+    name: str,
+    cache_dir: Path,
+    points: int | None = None,
+    up_prior: UpPrior | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points scored, their labels and the graspable probabilities, (S, P, 3), (S, P), (S, P),
+    for analyses that need more than the scores; neighbourhoods are cached under ``cache_dir`` by
+    ``name``. With ``up_prior`` the pose is found first, as for the service's ``orientation=any``."""
+    cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
+    pts, labels = take_subsets(split, cache)
+    return pts, labels, predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior)
+
+
 def evaluate_split(
     network: Network,
     k: int,
@@ -33,11 +51,8 @@ def evaluate_split(
     points: int | None = None,
     up_prior: UpPrior | None = None,
 ) -> SegmentationScores:
-    """Scores of one network on one split; neighbourhoods are cached under ``cache_dir`` by ``name``.
-    With ``up_prior`` the pose is found first, as for the service's ``orientation=any``."""
-    cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
-    pts, labels = take_subsets(split, cache)
-    probs = predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior)
+    """Scores of one network on one split (``split_probabilities`` scored with the one IoU)."""
+    _, labels, probs = split_probabilities(network, k, method, split, name, cache_dir, points, up_prior)
     return score(probs, labels, split.class_ids)
 
 
