@@ -32,13 +32,15 @@ def split_probabilities(
     cache_dir: Path,
     points: int | None = None,
     up_prior: UpPrior | None = None,
+    view: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The points scored, their labels and the graspable probabilities, (S, P, 3), (S, P), (S, P),
     for analyses that need more than the scores; neighbourhoods are cached under ``cache_dir`` by
-    ``name``. With ``up_prior`` the pose is found first, as for the service's ``orientation=any``."""
+    ``name``. With ``up_prior`` the pose is found first, as for the service's ``orientation=any``;
+    ``view`` as in ``predict_graspable``."""
     cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
     pts, labels = take_subsets(split, cache)
-    return pts, labels, predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior)
+    return pts, labels, predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior, view=view)
 
 
 def evaluate_split(

@@ -23,14 +23,22 @@ def predict_graspable(
     neighbours: np.ndarray,
     batch_size: int = 8,
     up_prior: UpPrior | None = None,
+    view: np.ndarray | None = None,
 ) -> np.ndarray:
     """(S, N, 3) points -> (S, N) graspable probability, softmax over the class's two parts.
 
     With ``up_prior`` the pose is taken as unknown and found as the service does for
-    ``orientation=any``: six candidate poses per shape, the most believable kept.
+    ``orientation=any``: six candidate poses per shape, the most believable kept. ``view`` is a
+    3 x 3 map applied after the canonical frame (a mirror, a small yaw), for measuring
+    test-time augmentation (``bench/tta.py``); rigid maps and mirrors keep the neighbourhoods.
     """
     if up_prior is None:
-        return _probabilities(network, np.stack([to_network_frame(p) for p in points]), class_ids, neighbours, batch_size)
+        framed = np.stack([to_network_frame(p) for p in points])
+        if view is not None:
+            framed = (framed @ np.asarray(view, dtype=np.float32).T).astype(np.float32)
+        return _probabilities(network, framed, class_ids, neighbours, batch_size)
+    if view is not None:
+        raise ValueError("view is for upright clouds; with up_prior the pose search sets the frame")
     probs = candidate_probabilities(network, points, class_ids, neighbours, batch_size)
     return np.stack([p[up_prior.choose(p, int(c))] for p, c in zip(probs, class_ids, strict=True)])
 

@@ -58,3 +58,17 @@ def test_predict_graspable_is_a_probability():
     nbr = np.random.default_rng(1).integers(0, 64, (3, 64, 20))
     p = predict_graspable(model, pts, np.array([0, 1, 2]), nbr, batch_size=2)
     assert p.shape == (3, 64) and ((0 <= p) & (p <= 1)).all()
+
+
+def test_a_view_is_applied_in_the_network_frame():
+    torch.manual_seed(0)
+    model = DGCNNPartSeg().eval()
+    pts = np.random.default_rng(0).normal(size=(2, 64, 3)).astype(np.float32)
+    nbr = np.random.default_rng(1).integers(0, 64, (2, 64, 20))
+    cls = np.array([0, 4])
+    plain = predict_graspable(model, pts, cls, nbr)
+    np.testing.assert_allclose(predict_graspable(model, pts, cls, nbr, view=np.eye(3)), plain, atol=1e-6)
+    mirrored = predict_graspable(model, pts, cls, nbr, view=np.diag([1.0, -1.0, 1.0]))
+    assert mirrored.shape == plain.shape and not np.allclose(mirrored, plain, atol=1e-4)
+    with pytest.raises(ValueError, match="upright"):
+        predict_graspable(model, pts, cls, nbr, up_prior=UpPrior.from_card({"pose": {}}), view=np.eye(3))

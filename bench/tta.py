@@ -1,0 +1,76 @@
+"""Would test-time augmentation pay for itself? Views of each cloud scored alone and averaged.
+
+    python bench/tta.py [--weights weights/graspseg_dgcnn.pt] [--data data] [--split val]
+
+Each view is a map applied after the canonical frame the network sees (identity, a mirror
+across the frame's main axis, yaw of +-15 deg, a mirror along it, a half turn): mirrors and
+rigid maps keep the mesh neighbourhoods, so a view costs one forward pass and no mesh. The
+service does not average views; this command measures what that would buy and at how many
+forwards per request, which is why the README says it was left out.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from model.data.dataset import load_split
+from model.evaluation.evaluate import split_probabilities
+from model.evaluation.predict import score
+from model.metrics import SegmentationScores
+from model.weights import DEFAULT_WEIGHTS, load_torchscript
+
+
+def yaw(deg: float) -> np.ndarray:
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+VIEWS = {
+    "identity": np.eye(3),
+    "mirror y": np.diag([1.0, -1.0, 1.0]),
+    "yaw +15": yaw(15.0),
+    "yaw -15": yaw(-15.0),
+    "mirror x": np.diag([-1.0, 1.0, 1.0]),
+    "yaw 180": yaw(180.0),
+}
+# averages of views, each a tuple of VIEWS' names; a row's forwards are its number of views
+ENSEMBLES = (
+    ("identity", "mirror y"),
+    ("identity", "yaw +15", "yaw -15"),
+    ("identity", "mirror y", "yaw +15", "yaw -15"),
+    tuple(VIEWS),
+)
+
+
+def row(name: str, forwards: int, scores: SegmentationScores) -> str:
+    return f"| {name} | {forwards} | {scores.gmiou:.2f} | " + " | ".join(f"{v:.2f}" for v in scores.per_class.values()) + " |"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
+    parser.add_argument("--data", type=Path, default=Path("data"))
+    parser.add_argument("--split", default="val", help="a split file under --data (choose by validation, not test)")
+    args = parser.parse_args(argv)
+    network, card = load_torchscript(args.weights)
+    split = load_split(args.data / f"{args.split}.npz")
+    k, method, points = int(card["k"]), card["neighbourhood"]["method"], int(card["points"])
+    probs, labels = {}, None
+    for name, view in VIEWS.items():
+        _, labels, probs[name] = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, view=view)
+    print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
+    first = score(probs["identity"], labels, split.class_ids)
+    print("| views | forwards | gmIoU | " + " | ".join(first.per_class) + " |")
+    print("|---|---|---|" + "---|" * len(first.per_class))
+    for name in VIEWS:
+        print(row(name, 1, score(probs[name], labels, split.class_ids)))
+    for names in ENSEMBLES:
+        mean = np.mean([probs[n] for n in names], axis=0)
+        print(row(" + ".join(names) if len(names) < len(VIEWS) else "all six", len(names), score(mean, labels, split.class_ids)))
+
+
+if __name__ == "__main__":
+    main()
