@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from model.data.dataset import load_split
 from model.evaluation.evaluate import split_probabilities
@@ -24,8 +25,7 @@ from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 
 def yaw(deg: float) -> np.ndarray:
-    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return Rotation.from_euler("z", deg, degrees=True).as_matrix()
 
 
 VIEWS = {
