@@ -14,6 +14,7 @@ from app.errors import ApiError
 from app.schemas import ClassInfo, ErrorResponse, SegmentResponse, Status, segment_response
 from app.state import ServiceState
 from model.classes import CLASSES, UnknownClassError, resolve_class
+from model.geometry.views import MAX_VIEWS
 from model.io.errors import PointCloudError
 from model.io.pointcloud import write_ply
 from model.pipeline import RequestResult, segment_upload
@@ -128,6 +129,15 @@ async def segment(
             "'any': the pose is unknown and the service finds the up axis first (about 6x the model time)"
         ),
     ] = "up",
+    views: Annotated[
+        int | None,
+        Form(
+            ge=1,
+            le=MAX_VIEWS,
+            description=f"test-time views averaged, 1 to {MAX_VIEWS}: the cloud mirrored and turned a little in the network's frame, "
+            "one more forward pass each, for steadier labels (default: the service's GRASPSEG_VIEWS, 1 unless set)",
+        ),
+    ] = None,
 ):
     """Label every received point graspable (1) or not (0)."""
     state = ready_state(request)
@@ -150,6 +160,7 @@ async def segment(
             min_points=settings.min_points,
             max_points=settings.max_points,
             orientation=orientation,
+            views=views or settings.views,
         )
 
     start = anyio.current_time()

@@ -46,6 +46,7 @@ class SegmentResponse(BaseModel):
         description="the up direction the labels were computed for, a unit vector in the upload's frame: "
         "[0, 0, 1] for orientation=up, the one found for orientation=any"
     )
+    views: int = Field(1, description="test-time views averaged into the labels (1: the network's frame alone)")
     warnings: list[str] = Field(default_factory=list)
 
     model_config = {
@@ -64,6 +65,7 @@ class SegmentResponse(BaseModel):
                     "neighbourhood": "mesh",
                     "orientation": "up",
                     "up": [0.0, 0.0, 1.0],
+                    "views": 1,
                     "warnings": [],
                 }
             ]
@@ -113,5 +115,6 @@ def segment_response(result: RequestResult, cls: ObjectClass, card: dict, total_
         neighbourhood=seg.neighbourhood,
         orientation=result.orientation,
         up=[round(v, 4) for v in seg.up],
+        views=seg.views,
         warnings=[seg.fallback_reason] if seg.fallback_reason else [],
     )

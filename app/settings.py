@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from model.geometry.views import MAX_VIEWS
 from model.weights import DEFAULT_WEIGHTS
 
 
@@ -20,6 +21,9 @@ class Settings(BaseSettings):
     max_points: int = Field(500_000, description="most points one upload may hold")
     min_points: int = Field(64, description="fewest points one upload may hold")
     torch_threads: int = Field(2, description="intra-op threads for the network")
+    views: int = Field(
+        1, ge=1, le=MAX_VIEWS, description="test-time views averaged when a request does not ask (1 = none; each adds one forward pass)"
+    )
     max_concurrency: int = Field(
         1, description="inferences run at the same time (2: more throughput under load, faster memory growth; see the README)"
     )

@@ -5,8 +5,8 @@
 Each view is a map applied after the canonical frame the network sees (identity, a mirror
 across the frame's main axis, yaw of +-15 deg, a mirror along it, a half turn): mirrors and
 rigid maps keep the mesh neighbourhoods, so a view costs one forward pass and no mesh. The
-service does not average views; this command measures what that would buy and at how many
-forwards per request, which is why the README says it was left out.
+service averages the first n of ``SERVED`` when a request asks for ``views=n``: this command
+measured which views those should be and what each buys, at how many forwards per request.
 """
 
 from __future__ import annotations
@@ -15,34 +15,17 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from model.data.dataset import load_split
 from model.evaluation.evaluate import split_probabilities
 from model.evaluation.predict import score
+from model.geometry.views import SERVED, VIEWS
 from model.metrics import SegmentationScores
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
-
-def yaw(deg: float) -> np.ndarray:
-    return Rotation.from_euler("z", deg, degrees=True).as_matrix()
-
-
-VIEWS = {
-    "identity": np.eye(3),
-    "mirror y": np.diag([1.0, -1.0, 1.0]),
-    "yaw +15": yaw(15.0),
-    "yaw -15": yaw(-15.0),
-    "mirror x": np.diag([-1.0, 1.0, 1.0]),
-    "yaw 180": yaw(180.0),
-}
-# averages of views, each a tuple of VIEWS' names; a row's forwards are its number of views
-ENSEMBLES = (
-    ("identity", "mirror y"),
-    ("identity", "yaw +15", "yaw -15"),
-    ("identity", "mirror y", "yaw +15", "yaw -15"),
-    tuple(VIEWS),
-)
+# averages of views, each a tuple of VIEWS' names; a row's forwards are its number of views.
+# The first three are what a request's views=2, 3, 4 get.
+ENSEMBLES = (SERVED[:2], SERVED[:3], SERVED[:4], ("identity", "yaw +15", "yaw -15"), tuple(VIEWS))
 
 
 def row(name: str, forwards: int, scores: SegmentationScores) -> str:
@@ -60,7 +43,7 @@ def main(argv: list[str] | None = None) -> None:
     k, method, points = int(card["k"]), card["neighbourhood"]["method"], int(card["points"])
     probs, labels = {}, None
     for name, view in VIEWS.items():
-        _, labels, probs[name] = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, view=view)
+        _, labels, probs[name] = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, views=(view,))
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
     first = score(probs["identity"], labels, split.class_ids)
     print("| views | forwards | gmIoU | " + " | ".join(first.per_class) + " |")

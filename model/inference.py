@@ -13,6 +13,7 @@ from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
 from model.geometry.resample import nearest_sampled, resample_indices
+from model.geometry.views import apply_views, served_views
 from model.network.dgcnn import class_part_scores
 from model.weights import load_torchscript
 
@@ -28,6 +29,8 @@ class Segmentation:
     fallback_reason: str | None = None
     # the up direction the labels were computed for, in the caller's frame
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    # test-time views averaged (model.geometry.views)
+    views: int = 1
 
 
 ORIENTATIONS = ("up", "any")
@@ -53,32 +56,35 @@ class Segmenter:
         return cls(network, card)
 
     @torch.inference_mode()
-    def segment(self, points: np.ndarray, class_id: int, orientation: str = "up") -> Segmentation:
+    def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1) -> Segmentation:
         """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
-        one batch, model.geometry.pose), about six times the network's time."""
+        one batch, model.geometry.pose), about six times the network's time. ``views`` > 1
+        averages that many test-time views (model.geometry.views), one forward pass each."""
         if orientation not in ORIENTATIONS:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
+        maps = served_views(views)
         t0 = time.perf_counter()
         idx = resample_indices(len(points), self.points)
         sampled = points[idx]
         unit, _, _ = normalize_points(sampled)
         if orientation == "up":
-            frames, ups = to_network_frame(unit)[None], np.array([[0.0, 0.0, 1.0]])
+            frames, ups = apply_views(to_network_frame(unit), maps), np.array([[0.0, 0.0, 1.0]])
         else:
             frames, ups = candidate_frames(unit)
         t1 = time.perf_counter()
-        # Mesh neighbourhoods depend on distances only, so one serves every candidate pose.
+        # Mesh neighbourhoods depend on distances only, so one serves every pose and view.
         nb = neighbourhood(frames[0], self.k, self.method, self.alpha)
         t2 = time.perf_counter()
-        n_frames = len(frames)
-        pts = torch.from_numpy(frames).transpose(1, 2).contiguous()
-        cls = torch.full((n_frames,), class_id, dtype=torch.long)
-        nbr = torch.from_numpy(nb.indices).unsqueeze(0).expand(n_frames, -1, -1)
-        scores = class_part_scores(self.forward(pts, cls, nbr), cls)
-        probs = torch.softmax(scores, dim=1)[:, 1].numpy()
-        chosen = 0 if n_frames == 1 else self.up_prior.choose(probs, class_id)
-        prob_sampled = probs[chosen]
+        probs = self._probabilities(frames, class_id, nb.indices)
+        if orientation == "up":
+            chosen, prob_sampled = 0, probs.mean(axis=0)
+        else:
+            chosen = self.up_prior.choose(probs, class_id)
+            prob_sampled = probs[chosen]
+            if views > 1:
+                extra = self._probabilities(apply_views(frames[chosen], maps[1:]), class_id, nb.indices)
+                prob_sampled = np.vstack([prob_sampled[None], extra]).mean(axis=0)
         t3 = time.perf_counter()
         if len(points) == self.points and np.array_equal(idx, np.arange(self.points)):
             prob = prob_sampled
@@ -97,4 +103,14 @@ class Segmenter:
             neighbourhood=nb.method,
             fallback_reason=nb.fallback_reason,
             up=tuple(float(v) for v in ups[chosen]),
+            views=views,
         )
+
+    def _probabilities(self, frames: np.ndarray, class_id: int, neighbours: np.ndarray) -> np.ndarray:
+        """(F, N, 3) frames of one cloud -> (F, N) graspable probability, in one forward pass."""
+        n_frames = len(frames)
+        pts = torch.from_numpy(np.ascontiguousarray(frames)).transpose(1, 2).contiguous()
+        cls = torch.full((n_frames,), class_id, dtype=torch.long)
+        nbr = torch.from_numpy(neighbours).unsqueeze(0).expand(n_frames, -1, -1)
+        scores = class_part_scores(self.forward(pts, cls, nbr), cls)
+        return torch.softmax(scores, dim=1)[:, 1].numpy()

@@ -38,6 +38,7 @@ def segment_upload(
     min_points: int = 64,
     max_points: int = 500_000,
     orientation: str = "up",
+    views: int = 1,
 ) -> RequestResult:
     """Parse, validate, segment and score one upload; every bad input is a ``PointCloudError``."""
     t0 = time.perf_counter()
@@ -55,7 +56,7 @@ def segment_upload(
             raise PointCloudError("invalid_labels", f"got {len(truth)} labels for {n} points: send one label per point")
         truth = graspable_flags(truth, cls.id)
     t1 = time.perf_counter()
-    seg = segmenter.segment(cloud.points, cls.id, orientation)
+    seg = segmenter.segment(cloud.points, cls.id, orientation, views)
     t2 = time.perf_counter()
     iou = object_iou(seg.labels, truth) if truth is not None else None
     timings = {

@@ -49,9 +49,24 @@ def translate_scale(
     return (points * scale + offset).astype(np.float32)
 
 
+def mirror(points: np.ndarray, rng: np.random.Generator, p: float = 0.5) -> np.ndarray:
+    """Reflect across the x-z plane with probability ``p``.
+
+    The six classes have no handedness a grasp depends on (a mirrored mug is a mug), and a
+    reflection keeps every distance, so the cached mesh neighbourhoods stay valid. Averaging a
+    cloud's prediction with its mirror image's raised validation gmIoU by 0.35 (``bench/tta.py``),
+    which says the network had not learnt the symmetry: this teaches it instead.
+    """
+    if rng.random() >= p:
+        return np.asarray(points, dtype=np.float32)
+    return (np.asarray(points) * np.array([1.0, -1.0, 1.0])).astype(np.float32)
+
+
 def augment(points: np.ndarray, rng: np.random.Generator, config: dict) -> np.ndarray:
     """The training augmentation named by a config block (see ``configs/``)."""
     out = points
+    if config.get("mirror", False):
+        out = mirror(out, rng)
     if config.get("rotation"):
         out = rotate(out, random_rotation(rng, config["rotation"]))
     if config.get("tilt_deg", 0.0) > 0:

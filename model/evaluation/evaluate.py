@@ -7,14 +7,16 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from model.classes import class_names
 from model.data.dataset import VARIANTS, Split, load_split
-from model.evaluation.predict import Network, predict_graspable, score
+from model.evaluation.predict import IDENTITY, Network, predict_graspable, score
 from model.geometry.pose import UpPrior
+from model.geometry.views import MAX_VIEWS, served_views
 from model.metrics import SegmentationScores, summarize
 from model.training.data import cached_subsets, take_subsets
 
@@ -32,15 +34,15 @@ def split_probabilities(
     cache_dir: Path,
     points: int | None = None,
     up_prior: UpPrior | None = None,
-    view: np.ndarray | None = None,
+    views: Sequence[np.ndarray] = IDENTITY,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The points scored, their labels and the graspable probabilities, (S, P, 3), (S, P), (S, P),
     for analyses that need more than the scores; neighbourhoods are cached under ``cache_dir`` by
     ``name``. With ``up_prior`` the pose is found first, as for the service's ``orientation=any``;
-    ``view`` as in ``predict_graspable``."""
+    ``views`` as in ``predict_graspable``."""
     cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
     pts, labels = take_subsets(split, cache)
-    return pts, labels, predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior, view=view)
+    return pts, labels, predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior, views=views)
 
 
 def evaluate_split(
@@ -52,23 +54,27 @@ def evaluate_split(
     cache_dir: Path,
     points: int | None = None,
     up_prior: UpPrior | None = None,
+    views: Sequence[np.ndarray] = IDENTITY,
 ) -> SegmentationScores:
     """Scores of one network on one split (``split_probabilities`` scored with the one IoU)."""
-    _, labels, probs = split_probabilities(network, k, method, split, name, cache_dir, points, up_prior)
+    _, labels, probs = split_probabilities(network, k, method, split, name, cache_dir, points, up_prior, views)
     return score(probs, labels, split.class_ids)
 
 
 def cached_scores(
-    network: Network, card: dict, split: Split, name: str, cache_dir: Path, points: int | None, use_cache: bool = True
+    network: Network, card: dict, split: Split, name: str, cache_dir: Path, points: int | None, use_cache: bool = True, views: int = 1
 ) -> tuple[SegmentationScores, bool]:
     """Scores of exported weights on one set, kept under ``cache_dir`` by the weights' sha256 and
     the set's fingerprint, so a rerun, or the report after ``graspseg-evaluate``, evaluates only
-    what it has not seen. Returns the scores and whether they came from the cache."""
-    path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_{split.fingerprint()}_p{points or split.points.shape[1]}.npz"
+    what it has not seen. ``views``: served test-time views averaged (``model.geometry.views``).
+    Returns the scores and whether they came from the cache."""
+    suffix = f"_v{views}" if views > 1 else ""
+    path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_{split.fingerprint()}_p{points or split.points.shape[1]}{suffix}.npz"
     if use_cache and path.exists():
         with np.load(path) as z:
             return summarize(z["per_object"], z["class_ids"]), True
-    scores = evaluate_split(network, int(card["k"]), card["neighbourhood"]["method"], split, name, cache_dir, points)
+    k, method = int(card["k"]), card["neighbourhood"]["method"]
+    scores = evaluate_split(network, k, method, split, name, cache_dir, points, views=served_views(views))
     cache_dir.mkdir(parents=True, exist_ok=True)
     np.savez(path, per_object=scores.per_object, class_ids=scores.class_ids)
     return scores, False
@@ -83,6 +89,7 @@ def evaluate_sets(
     points: int | None = None,
     up_prior: UpPrior | None = None,
     card: dict | None = None,
+    views: int = 1,
 ) -> dict[str, SegmentationScores]:
     """Scores of one network on each named split file that exists under ``data_dir``.
 
@@ -90,18 +97,20 @@ def evaluate_sets(
     ``up_prior`` the SO(3) set is scored a second time with the pose found (``POSE_FOUND``). With
     the weights' ``card`` the plain sets' scores are cached by sha256 (``cached_scores``); the
     pose-found row is always computed, as it depends on the card's prior and the code's weight.
+    ``views`` > 1 averages that many served test-time views, as a request's ``views`` does.
     """
     out = {}
+    maps = served_views(views)
     for name in sets:
         path = data_dir / f"{name}.npz"
         if path.exists():
             split = load_split(path)
             if card is not None:
-                out[name] = cached_scores(network, card, split, name, data_dir / "cache", points)[0]
+                out[name] = cached_scores(network, card, split, name, data_dir / "cache", points, views=views)[0]
             else:
-                out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points)
+                out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, views=maps)
             if name == "test_so3" and up_prior is not None:
-                out[POSE_FOUND] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, up_prior)
+                out[POSE_FOUND] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, up_prior, maps)
     return out
 
 
@@ -138,14 +147,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--json", action="store_true", help="print metrics as JSON as well")
     parser.add_argument("--write-card", action="store_true", help="record the metrics in the weights card")
     parser.add_argument("--sets", nargs="+", default=list(EVAL_SETS), choices=EVAL_SETS, help="which test sets (default: all)")
+    parser.add_argument(
+        "--views", type=int, default=1, choices=range(1, MAX_VIEWS + 1), help="test-time views averaged, as a request's views (default 1)"
+    )
     args = parser.parse_args(argv)
+    if args.write_card and args.views != 1:
+        parser.error("the card records the network alone: --write-card needs --views 1")
     if not (args.data / "test.npz").exists():
         raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
     network, card = load_torchscript(args.weights)
     prior = UpPrior.from_card(card) if "pose" in card else None
     k, method = int(card["k"]), card["neighbourhood"]["method"]
-    results = evaluate_sets(network, k, method, args.data, tuple(args.sets), up_prior=prior, card=card)
-    print(f"weights {args.weights} sha256 {card['sha256']}")
+    results = evaluate_sets(network, k, method, args.data, tuple(args.sets), up_prior=prior, card=card, views=args.views)
+    print(f"weights {args.weights} sha256 {card['sha256']}" + (f", {args.views} test-time views averaged" if args.views > 1 else ""))
     print(table(results))
     if args.json:
         print(json.dumps(as_metrics(results)))

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
 
 from model.geometry.normalize import to_network_frame
 from model.geometry.pose import CANDIDATES, UpPrior, candidate_frames
+from model.geometry.views import apply_views, served_views
 from model.metrics import SegmentationScores, object_ious, summarize
 from model.network.dgcnn import class_part_scores
 
 Network = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+IDENTITY = served_views(1)
 
 
 @torch.inference_mode()
@@ -23,24 +25,28 @@ def predict_graspable(
     neighbours: np.ndarray,
     batch_size: int = 8,
     up_prior: UpPrior | None = None,
-    view: np.ndarray | None = None,
+    views: Sequence[np.ndarray] = IDENTITY,
 ) -> np.ndarray:
     """(S, N, 3) points -> (S, N) graspable probability, softmax over the class's two parts.
 
     With ``up_prior`` the pose is taken as unknown and found as the service does for
-    ``orientation=any``: six candidate poses per shape, the most believable kept. ``view`` is a
-    3 x 3 map applied after the canonical frame (a mirror, a small yaw), for measuring
-    test-time augmentation (``bench/tta.py``); rigid maps and mirrors keep the neighbourhoods.
+    ``orientation=any``: six candidate poses per shape, the most believable kept. ``views`` are
+    3 x 3 maps applied after the canonical frame or the pose found, their probabilities averaged,
+    as the service does for a request's ``views`` (``model.geometry.views``).
     """
+    views = tuple(views)
     if up_prior is None:
         framed = np.stack([to_network_frame(p) for p in points])
-        if view is not None:
-            framed = (framed @ np.asarray(view, dtype=np.float32).T).astype(np.float32)
-        return _probabilities(network, framed, class_ids, neighbours, batch_size)
-    if view is not None:
-        raise ValueError("view is for upright clouds; with up_prior the pose search sets the frame")
+        return np.mean([_probabilities(network, f, class_ids, neighbours, batch_size) for f in apply_views(framed, views)], axis=0)
+    if not np.allclose(views[0], np.eye(3)):
+        raise ValueError("with up_prior the first view must be the identity, the one the pose search scores")
     probs = candidate_probabilities(network, points, class_ids, neighbours, batch_size)
-    return np.stack([p[up_prior.choose(p, int(c))] for p, c in zip(probs, class_ids, strict=True)])
+    chosen = [up_prior.choose(p, int(c)) for p, c in zip(probs, class_ids, strict=True)]
+    per_view = [np.stack([p[i] for p, i in zip(probs, chosen, strict=True)])]
+    if len(views) > 1:
+        framed = np.stack([candidate_frames(p)[0][i] for p, i in zip(points, chosen, strict=True)])
+        per_view += [_probabilities(network, f, class_ids, neighbours, batch_size) for f in apply_views(framed, views[1:])]
+    return np.mean(per_view, axis=0)
 
 
 def candidate_probabilities(

@@ -63,6 +63,17 @@ def test_unknown_pose_gives_the_same_labels_in_any_pose_and_says_where_up_is(cli
     assert r.status_code == 422
 
 
+def test_views_are_averaged_on_request_and_bounded(client):
+    data = (EXAMPLES / "knife.npy").read_bytes()
+    one = _post(client, data, "knife.npy", class_id=3).json()
+    four = _post(client, data, "knife.npy", class_id=3, form={"views": "4"}).json()
+    assert one["views"] == 1 and four["views"] == 4
+    assert len(four["labels"]) == len(one["labels"]) and four["graspable_probability"] != one["graspable_probability"]
+    for bad in ("0", "5", "two"):
+        r = _post(client, data, "knife.npy", class_id=3, form={"views": bad})
+        assert r.status_code == 422 and r.json()["error"] == "invalid_request" and "views" in r.json()["detail"], bad
+
+
 def test_same_upload_same_answer(client, rng):
     pts = rng.normal(size=(5000, 3)).astype(np.float32) * 0.05
     a = _post(client, write_npy(pts), "c.npy", class_id=1).json()

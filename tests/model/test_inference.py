@@ -45,3 +45,28 @@ def test_knife_in_an_unknown_pose_is_turned_upright_and_segmented(shipped, knife
 def test_unknown_orientation_value_is_refused(shipped, mug):
     with pytest.raises(ValueError, match="orientation"):
         shipped.segment(mug[0], 4, orientation="sideways")
+
+
+@pytest.mark.parametrize("orientation", ["up", "any"])
+def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation):
+    """The service and graspseg-evaluate --views must average the same views the same way."""
+    from model.evaluation.predict import predict_graspable
+    from model.geometry.neighbourhood import neighbourhood
+    from model.geometry.normalize import normalize_points, to_network_frame
+    from model.geometry.pose import candidate_frames
+    from model.geometry.views import served_views
+
+    points, truth = mug
+    assert len(points) == shipped.points  # no resampling, so both see the same cloud
+    seg = shipped.segment(points, 4, orientation, views=4)
+    unit = normalize_points(points)[0]
+    # the frame the service meshes in: the triangulation's ties can fall differently in another
+    first = to_network_frame(unit) if orientation == "up" else candidate_frames(unit)[0][0]
+    nb = neighbourhood(first, shipped.k, shipped.method, shipped.alpha).indices
+    prior = shipped.up_prior if orientation == "any" else None
+    expected = predict_graspable(shipped.network, unit[None], np.array([4]), nb[None], up_prior=prior, views=served_views(4))[0]
+    assert seg.views == 4
+    np.testing.assert_allclose(seg.probability, expected, atol=1e-5)
+    assert object_iou(seg.labels, truth).mean > 0.85 or orientation == "any"
+    with pytest.raises(ValueError, match="views"):
+        shipped.segment(points, 4, views=5)

@@ -34,3 +34,23 @@ def test_hidden_point_removal_sees_one_side():
     visible = augment.visible_from(sphere, np.array([0.0, 0.0, 5.0]))
     assert 0.2 * len(sphere) < len(visible) < 0.7 * len(sphere)
     assert sphere[visible, 2].min() > -0.3
+
+
+def test_mirror_keeps_distances_and_flips_about_half(rng):
+    from scipy.spatial.distance import pdist
+
+    pts = sample_shape(0, 0).points[:200]
+    flipped = 0
+    for _ in range(200):
+        out = augment.mirror(pts, rng)
+        assert np.allclose(pdist(out), pdist(pts), atol=1e-5)
+        flipped += bool(np.allclose(out[:, 1], -pts[:, 1]) and not np.allclose(pts[:, 1], 0))
+    assert 70 < flipped < 130
+
+
+def test_augment_draws_nothing_for_mirror_unless_asked():
+    pts = sample_shape(0, 0).points[:100]
+    config = {"rotation": "up", "jitter": 0.01}
+    a = augment.augment(pts, np.random.default_rng(3), config)
+    b = augment.augment(pts, np.random.default_rng(3), {**config, "mirror": False})
+    assert np.array_equal(a, b)

@@ -7,6 +7,7 @@ from model.evaluation.evaluate import EVAL_SETS, POSE_FOUND, as_metrics, evaluat
 from model.evaluation.predict import predict_graspable, score
 from model.export import pose_prior
 from model.geometry.pose import UpPrior
+from model.geometry.views import served_views
 from model.network.dgcnn import DGCNNPartSeg
 
 
@@ -43,6 +44,9 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     assert len(kept) == 1
     np.savez(kept[0], per_object=np.zeros(30), class_ids=np.repeat(np.arange(6), 5))
     assert evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card)["test"].gmiou == 0.0
+    # test-time views are scored apart from the network alone and cached under their own name
+    viewed = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card, views=2)["test"]
+    assert viewed.gmiou > 0.0 and len(list((tmp_path / "cache").glob("scores_abababababababab_test_*_p256_v2.npz"))) == 1
 
 
 def test_perfect_scores_reach_100():
@@ -60,15 +64,28 @@ def test_predict_graspable_is_a_probability():
     assert p.shape == (3, 64) and ((0 <= p) & (p <= 1)).all()
 
 
-def test_a_view_is_applied_in_the_network_frame():
+def test_views_are_applied_in_the_network_frame_and_averaged():
     torch.manual_seed(0)
     model = DGCNNPartSeg().eval()
     pts = np.random.default_rng(0).normal(size=(2, 64, 3)).astype(np.float32)
     nbr = np.random.default_rng(1).integers(0, 64, (2, 64, 20))
     cls = np.array([0, 4])
     plain = predict_graspable(model, pts, cls, nbr)
-    np.testing.assert_allclose(predict_graspable(model, pts, cls, nbr, view=np.eye(3)), plain, atol=1e-6)
-    mirrored = predict_graspable(model, pts, cls, nbr, view=np.diag([1.0, -1.0, 1.0]))
+    np.testing.assert_allclose(predict_graspable(model, pts, cls, nbr, views=(np.eye(3),)), plain, atol=1e-6)
+    mirrored = predict_graspable(model, pts, cls, nbr, views=(np.diag([1.0, -1.0, 1.0]),))
     assert mirrored.shape == plain.shape and not np.allclose(mirrored, plain, atol=1e-4)
-    with pytest.raises(ValueError, match="upright"):
-        predict_graspable(model, pts, cls, nbr, up_prior=UpPrior.from_card({"pose": {}}), view=np.eye(3))
+    two = predict_graspable(model, pts, cls, nbr, views=served_views(2))
+    np.testing.assert_allclose(two, (plain + mirrored) / 2, atol=1e-6)
+    with pytest.raises(ValueError, match="identity"):
+        predict_graspable(model, pts, cls, nbr, up_prior=UpPrior.from_card({"pose": {}}), views=(np.diag([1.0, -1.0, 1.0]),))
+
+
+def test_views_with_the_pose_found_start_from_its_labels():
+    torch.manual_seed(0)
+    model = DGCNNPartSeg().eval()
+    pts = np.random.default_rng(0).normal(size=(2, 64, 3)).astype(np.float32)
+    nbr = np.random.default_rng(1).integers(0, 64, (2, 64, 20))
+    cls, prior = np.array([0, 4]), UpPrior.from_card({"pose": {}})
+    one = predict_graspable(model, pts, cls, nbr, up_prior=prior)
+    four = predict_graspable(model, pts, cls, nbr, up_prior=prior, views=served_views(4))
+    assert four.shape == one.shape and not np.allclose(four, one, atol=1e-4)
