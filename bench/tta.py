@@ -27,8 +27,8 @@ from model.metrics import SegmentationScores
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 # averages of views, each a tuple of VIEWS' names; a row's forwards are its number of views.
-# The first three are what a request's views=2, 3, 4 get.
-ENSEMBLES = (SERVED[:2], SERVED[:3], SERVED[:4], ("identity", "yaw +15", "yaw -15"), tuple(VIEWS))
+# SERVED[:n] is what a request's views=n gets.
+ENSEMBLES = (*(SERVED[:n] for n in range(2, len(SERVED) + 1)), ("identity", "yaw +15", "yaw -15"))
 
 
 def row(name: str, forwards: int, scores: SegmentationScores) -> str:
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> None:
         print(row(name, 1, score(probs[name], labels, split.class_ids)))
     for names in ENSEMBLES:
         mean = np.mean([probs[n] for n in names], axis=0)
-        print(row(" + ".join(names) if len(names) < len(VIEWS) else "all six", len(names), score(mean, labels, split.class_ids)))
+        print(row(" + ".join(names), len(names), score(mean, labels, split.class_ids)))
     latency = request_latency(network, card, split)
     print("\n| views (a request's `views`) | ms per request, median of 20, without HTTP |\n|---|---|")
     for n, ms in latency.items():

@@ -27,9 +27,9 @@ VIEWS: dict[str, np.ndarray] = {
     "mirror x": np.diag([-1.0, 1.0, 1.0]),
     "yaw 180": _yaw(180.0),
 }
-# The views a request for n of them gets, the first n of these: on validation they gave the most
-# per forward pass (bench/tta.py). The first is always the identity, the view without averaging.
-SERVED = ("identity", "mirror y", "yaw +15", "yaw -15")
+# The views a request for n of them gets, the first n of these, in the order that gave the most
+# per forward pass on validation (bench/tta.py). The first is the identity, the view alone.
+SERVED = ("identity", "mirror y", "yaw +15", "yaw -15", "mirror x", "yaw 180")
 MAX_VIEWS = len(SERVED)
 
 

@@ -3,6 +3,7 @@ import io
 import numpy as np
 import pytest
 
+from model.geometry.views import MAX_VIEWS
 from model.io.pointcloud import read_point_cloud, write_npy, write_ply
 from tests.conftest import EXAMPLES
 
@@ -69,7 +70,7 @@ def test_views_are_averaged_on_request_and_bounded(client):
     four = _post(client, data, "knife.npy", class_id=3, form={"views": "4"}).json()
     assert one["views"] == 1 and four["views"] == 4
     assert len(four["labels"]) == len(one["labels"]) and four["graspable_probability"] != one["graspable_probability"]
-    for bad in ("0", "5", "two"):
+    for bad in ("0", str(MAX_VIEWS + 1), "two"):
         r = _post(client, data, "knife.npy", class_id=3, form={"views": bad})
         assert r.status_code == 422 and r.json()["error"] == "invalid_request" and "views" in r.json()["detail"], bad
 

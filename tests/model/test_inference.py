@@ -69,4 +69,4 @@ def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation
     np.testing.assert_allclose(seg.probability, expected, atol=1e-5)
     assert object_iou(seg.labels, truth).mean > 0.85 or orientation == "any"
     with pytest.raises(ValueError, match="views"):
-        shipped.segment(points, 4, views=5)
+        shipped.segment(points, 4, views=7)
