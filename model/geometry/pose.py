@@ -22,8 +22,9 @@ from model.geometry.normalize import to_network_frame
 
 CANDIDATES = 6
 # Weight of the labels' mean log-confidence against the log prior of the principal axis; chosen
-# on the validation split in random SO(3) poses (bench/pose.py prints the sweep).
-LIKELIHOOD_WEIGHT = 100.0
+# on the validation split in random SO(3) poses (bench/pose.py prints the sweep): 300 with the
+# weights shipped now (90.35 against 89.63 for the 100 chosen with earlier weights).
+LIKELIHOOD_WEIGHT = 300.0
 
 
 @dataclass(frozen=True)

@@ -66,7 +66,8 @@ def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation
     prior = shipped.up_prior if orientation == "any" else None
     expected = predict_graspable(shipped.network, unit[None], np.array([4]), nb[None], up_prior=prior, views=served_views(4))[0]
     assert seg.views == 4
-    np.testing.assert_allclose(seg.probability, expected, atol=1e-5)
+    # float32 sums run in another batch shape differ by up to about 6e-5; a wrong view moves 0.1
+    np.testing.assert_allclose(seg.probability, expected, atol=1e-3)
     assert object_iou(seg.labels, truth).mean > 0.85 or orientation == "any"
     with pytest.raises(ValueError, match="views"):
         shipped.segment(points, 4, views=7)
