@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +35,19 @@ class Segmentation:
 
 
 ORIENTATIONS = ("up", "any")
+
+
+def graspable_probability(network: Callable, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+    """(F, N, 3) network-frame clouds -> (F, N) graspable probability, in one forward pass: the
+    softmax over the class's two parts. ``class_ids`` (F,) and ``neighbours`` (F, N, k) may have a
+    leading 1 to share one class and one neighbourhood across the frames (poses, views), as the
+    service's requests do; the evaluation calls this too, so what it measures is what is served."""
+    pts = torch.from_numpy(np.ascontiguousarray(frames)).transpose(1, 2).contiguous()
+    cls = torch.from_numpy(np.asarray(class_ids, dtype=np.int64)).expand(len(frames))
+    nbr = torch.from_numpy(np.asarray(neighbours, dtype=np.int64))
+    nbr = nbr.expand(len(frames), -1, -1)
+    scores = class_part_scores(network(pts, cls, nbr), cls)
+    return torch.softmax(scores, dim=1)[:, 1].numpy()
 
 
 class Segmenter:
@@ -76,14 +90,15 @@ class Segmenter:
         # Mesh neighbourhoods depend on distances only, so one serves every pose and view.
         nb = neighbourhood(frames[0], self.k, self.method, self.alpha)
         t2 = time.perf_counter()
-        probs = self._probabilities(frames, class_id, nb.indices)
+        cls, nbr = np.array([class_id]), nb.indices[None]
+        probs = graspable_probability(self.forward, frames, cls, nbr)
         if orientation == "up":
             chosen, prob_sampled = 0, probs.mean(axis=0)
         else:
             chosen = self.up_prior.choose(probs, class_id)
             prob_sampled = probs[chosen]
             if views > 1:
-                extra = self._probabilities(apply_views(frames[chosen], maps[1:]), class_id, nb.indices)
+                extra = graspable_probability(self.forward, apply_views(frames[chosen], maps[1:]), cls, nbr)
                 prob_sampled = np.vstack([prob_sampled[None], extra]).mean(axis=0)
         t3 = time.perf_counter()
         if len(points) == self.points and np.array_equal(idx, np.arange(self.points)):
@@ -105,12 +120,3 @@ class Segmenter:
             up=tuple(float(v) for v in ups[chosen]),
             views=views,
         )
-
-    def _probabilities(self, frames: np.ndarray, class_id: int, neighbours: np.ndarray) -> np.ndarray:
-        """(F, N, 3) frames of one cloud -> (F, N) graspable probability, in one forward pass."""
-        n_frames = len(frames)
-        pts = torch.from_numpy(np.ascontiguousarray(frames)).transpose(1, 2).contiguous()
-        cls = torch.full((n_frames,), class_id, dtype=torch.long)
-        nbr = torch.from_numpy(neighbours).unsqueeze(0).expand(n_frames, -1, -1)
-        scores = class_part_scores(self.forward(pts, cls, nbr), cls)
-        return torch.softmax(scores, dim=1)[:, 1].numpy()

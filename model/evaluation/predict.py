@@ -10,8 +10,8 @@ import torch
 from model.geometry.normalize import to_network_frame
 from model.geometry.pose import CANDIDATES, UpPrior, candidate_frames
 from model.geometry.views import apply_views, served_views
+from model.inference import graspable_probability
 from model.metrics import SegmentationScores, object_ious, summarize
-from model.network.dgcnn import class_part_scores
 
 Network = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 IDENTITY = served_views(1)
@@ -40,22 +40,25 @@ def predict_graspable(
         return np.mean([_probabilities(network, f, class_ids, neighbours, batch_size) for f in apply_views(framed, views)], axis=0)
     if not np.allclose(views[0], np.eye(3)):
         raise ValueError("with up_prior the first view must be the identity, the one the pose search scores")
-    probs = candidate_probabilities(network, points, class_ids, neighbours, batch_size)
-    chosen = [up_prior.choose(p, int(c)) for p, c in zip(probs, class_ids, strict=True)]
-    per_view = [np.stack([p[i] for p, i in zip(probs, chosen, strict=True)])]
+    frames = np.stack([candidate_frames(p)[0] for p in points])
+    probs = candidate_probabilities(network, frames, class_ids, neighbours, batch_size)
+    chosen = np.array([up_prior.choose(p, int(c)) for p, c in zip(probs, class_ids, strict=True)])
+    shapes = np.arange(len(points))
+    per_view = [probs[shapes, chosen]]
     if len(views) > 1:
-        framed = np.stack([candidate_frames(p)[0][i] for p, i in zip(points, chosen, strict=True)])
+        framed = frames[shapes, chosen]
         per_view += [_probabilities(network, f, class_ids, neighbours, batch_size) for f in apply_views(framed, views[1:])]
     return np.mean(per_view, axis=0)
 
 
 def candidate_probabilities(
-    network: Network, points: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, batch_size: int = 8
+    network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, batch_size: int = 8
 ) -> np.ndarray:
-    """(S, 6, N): the graspable probability under each up candidate (model.geometry.pose)."""
-    frames = np.concatenate([candidate_frames(p)[0] for p in points])
-    probs = _probabilities(network, frames, np.repeat(class_ids, CANDIDATES), np.repeat(neighbours, CANDIDATES, axis=0), batch_size)
-    return probs.reshape(len(points), CANDIDATES, -1)
+    """(S, 6, N, 3) frames, one per up candidate (``model.geometry.pose.candidate_frames``) ->
+    (S, 6, N): the graspable probability under each."""
+    flat = frames.reshape(-1, *frames.shape[2:])
+    probs = _probabilities(network, flat, np.repeat(class_ids, CANDIDATES), np.repeat(neighbours, CANDIDATES, axis=0), batch_size)
+    return probs.reshape(len(frames), CANDIDATES, -1)
 
 
 @torch.inference_mode()
@@ -63,11 +66,7 @@ def _probabilities(network: Network, framed: np.ndarray, class_ids: np.ndarray, 
     out = []
     for start in range(0, len(framed), batch_size):
         sl = slice(start, start + batch_size)
-        pts = torch.from_numpy(framed[sl]).transpose(1, 2).contiguous()
-        cls = torch.from_numpy(class_ids[sl].astype(np.int64))
-        nbr = torch.from_numpy(neighbours[sl].astype(np.int64))
-        scores = class_part_scores(network(pts, cls, nbr), cls)
-        out.append(torch.softmax(scores, dim=1)[:, 1].numpy())
+        out.append(graspable_probability(network, framed[sl], class_ids[sl], neighbours[sl]))
     return np.concatenate(out)
 
 
