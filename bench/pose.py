@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from latency import segment_latency
 
 from model.classes import class_names
 from model.data.dataset import load_split, make_variant
@@ -58,21 +59,6 @@ def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, pr
         used = UpPrior(np.zeros_like(prior.rank_counts), used.share_range)
     pick = [used.choose(p, int(c), 1.0 if weight is None else weight) for p, c in zip(probs, class_ids, strict=True)]
     return summarize(ious[rows, pick], class_ids)
-
-
-def request_latency(network, card: dict, split, repeats: int = 20) -> dict[str, float]:
-    """Median ms of Segmenter.segment (resample to network, the request path without HTTP) per orientation."""
-    segmenter = Segmenter(network, card)
-    out = {}
-    for orientation in ("up", "any"):
-        segmenter.segment(split.points[0], int(split.class_ids[0]), orientation)  # warm-up
-        times = []
-        for i in range(repeats):
-            t = time.perf_counter()
-            segmenter.segment(split.points[i % len(split)], int(split.class_ids[i % len(split)]), orientation)
-            times.append(1000 * (time.perf_counter() - t))
-        out[orientation] = float(np.median(times))
-    return out
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -122,7 +108,7 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{oracle[-1].per_class[n]:.1f}" for n in names)
         + " |"
     )
-    latency = request_latency(network, card, sets["test, SO(3)"][0])
+    latency = segment_latency(Segmenter(network, card), sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
     lines += [
         "",
         f"Cost on the request path (`Segmenter.segment`, 20 test clouds, median, {torch.get_num_threads()} threads): "

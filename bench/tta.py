@@ -12,11 +12,11 @@ measured which views those should be and what each buys, at how many forwards pe
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
 import torch
+from latency import segment_latency
 
 from model.data.dataset import load_split
 from model.evaluation.evaluate import split_probabilities
@@ -33,20 +33,6 @@ ENSEMBLES = (*(SERVED[:n] for n in range(2, len(SERVED) + 1)), ("identity", "yaw
 
 def row(name: str, forwards: int, scores: SegmentationScores) -> str:
     return f"| {name} | {forwards} | {scores.gmiou:.2f} | " + " | ".join(f"{v:.2f}" for v in scores.per_class.values()) + " |"
-
-
-def request_latency(network, card: dict, split, repeats: int = 20) -> dict[int, float]:
-    """Median ms of Segmenter.segment (the request path without HTTP) for each served view count,
-    interleaved shape by shape so a slow spell of the machine falls on every count alike."""
-    segmenter = Segmenter(network, card)
-    segmenter.segment(split.points[0], int(split.class_ids[0]), views=MAX_VIEWS)  # warm-up
-    times: dict[int, list[float]] = {n: [] for n in range(1, MAX_VIEWS + 1)}
-    for i in range(repeats):
-        for n in times:
-            t = time.perf_counter()
-            segmenter.segment(split.points[i % len(split)], int(split.class_ids[i % len(split)]), views=n)
-            times[n].append(1000 * (time.perf_counter() - t))
-    return {n: float(np.median(v)) for n, v in times.items()}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -71,7 +57,7 @@ def main(argv: list[str] | None = None) -> None:
     for names in ENSEMBLES:
         mean = np.mean([probs[n] for n in names], axis=0)
         print(row(" + ".join(names), len(names), score(mean, labels, split.class_ids)))
-    latency = request_latency(network, card, split)
+    latency = segment_latency(Segmenter(network, card), split, {n: {"views": n} for n in range(1, MAX_VIEWS + 1)})
     print("\n| views (a request's `views`) | ms per request, median of 20, without HTTP |\n|---|---|")
     for n, ms in latency.items():
         print(f"| {n} | {ms:.0f} |")
