@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.special import expit, logit
 
 from model.classes import CLASSES
 from model.data.dataset import load_split
 from model.evaluation.evaluate import EVAL_SETS, scores_table, split_probabilities
-from model.metrics import object_ious, summarize
+from model.evaluation.predict import score
 from model.training.data import cached_subsets
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
@@ -47,24 +48,22 @@ def smooth(probs: np.ndarray, neighbours: np.ndarray, k: int, blend: float, roun
 
 
 def shifted(probs: np.ndarray, class_ids: np.ndarray, shift: dict[int, float]) -> np.ndarray:
-    """Labels after adding each class's logit shift to the graspable score."""
-    p = np.clip(probs.astype(np.float64), 1e-7, 1 - 1e-7)
-    logit = np.log(p) - np.log1p(-p)
-    return (logit + np.array([shift.get(int(c), 0.0) for c in class_ids])[:, None] > 0).astype(np.uint8)
+    """Probabilities after adding each class's logit shift to the graspable score."""
+    return expit(logit(probs.astype(np.float64)) + np.array([shift.get(int(c), 0.0) for c in class_ids])[:, None])
 
 
-def plain(probs: np.ndarray, neighbours: np.ndarray, class_ids: np.ndarray) -> np.ndarray:
-    """The served rule: graspable where the probability is over 1/2."""
-    return (probs > 0.5).astype(np.uint8)
+def unchanged(probs: np.ndarray, neighbours: np.ndarray, class_ids: np.ndarray) -> np.ndarray:
+    """The served rule: the network's probabilities as they are."""
+    return probs
 
 
 def smoothed(rule: tuple[int, float, int]):
-    """The labelling of one smoothing rule from ``SMOOTHING``."""
-    return lambda probs, neighbours, class_ids: plain(smooth(probs, neighbours, *rule), neighbours, class_ids)
+    """The probabilities under one smoothing rule from ``SMOOTHING``."""
+    return lambda probs, neighbours, class_ids: smooth(probs, neighbours, *rule)
 
 
 def with_shifts(shift: dict[int, float]):
-    """The labelling under per-class logit shifts."""
+    """The probabilities under per-class logit shifts."""
     return lambda probs, neighbours, class_ids: shifted(probs, class_ids, shift)
 
 
@@ -84,12 +83,13 @@ def main(argv: list[str] | None = None) -> None:
         neighbours = cached_subsets(split, name, split.points.shape[1], 1, k, method, cache_dir).neighbours[:, 0]
         sets[name] = (probs, labels, np.asarray(neighbours), split.class_ids)
 
-    def scores(name: str, labels_of):
+    def scores(name: str, rule):
+        """A rule's probabilities scored by the evaluation's one threshold (``score``)."""
         probs, labels, neighbours, class_ids = sets[name]
-        return summarize(object_ious(labels_of(probs, neighbours, class_ids), labels), class_ids)
+        return score(rule(probs, neighbours, class_ids), labels, class_ids)
 
-    def gm_row(label: str, labels_of) -> str:
-        return f"| {label} | " + " | ".join(f"{scores(n, labels_of).gmiou:.2f}" for n in SETS) + " |"
+    def gm_row(label: str, rule) -> str:
+        return f"| {label} | " + " | ".join(f"{scores(n, rule).gmiou:.2f}" for n in SETS) + " |"
 
     lines = [
         "# Post-processing the probabilities: measured, not served",
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "| rule | " + " | ".join(SETS) + " |",
         "|---" * (len(SETS) + 1) + "|",
-        gm_row("none (served)", plain),
+        gm_row("none (served)", unchanged),
     ]
     for kk, blend, rounds in SMOOTHING:
         lines.append(gm_row(f"k {kk}, a {blend}, {rounds} round(s)", smoothed((kk, blend, rounds))))
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> None:
     lines += ["", f"Per class, the rule best on validation (k {best[0]}, a {best[1]}, {best[2]} round(s)) against none:", ""]
     rows = []
     for name in SETS:
-        rows.append((f"{name}, none", scores(name, plain), ""))
+        rows.append((f"{name}, none", scores(name, unchanged), ""))
         rows.append((f"{name}, smoothed", scores(name, smoothed(best)), ""))
     lines += scores_table(rows, first_column="set, rule")
 
@@ -127,7 +127,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "| rule | " + " | ".join(SETS) + " |",
         "|---" * (len(SETS) + 1) + "|",
-        gm_row("none (served)", plain),
+        gm_row("none (served)", unchanged),
         gm_row("per-class shift", with_shifts(chosen)),
     ]
     text = "\n".join(lines) + "\n"

@@ -54,7 +54,7 @@ def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation
     from model.geometry.neighbourhood import neighbourhood
     from model.geometry.normalize import normalize_points, to_network_frame
     from model.geometry.pose import candidate_frames
-    from model.geometry.views import served_views
+    from model.geometry.views import MAX_VIEWS, served_views
 
     points, truth = mug
     assert len(points) == shipped.points  # no resampling, so both see the same cloud
@@ -70,4 +70,4 @@ def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation
     np.testing.assert_allclose(seg.probability, expected, atol=1e-3)
     assert object_iou(seg.labels, truth).mean > 0.85 or orientation == "any"
     with pytest.raises(ValueError, match="views"):
-        shipped.segment(points, 4, views=7)
+        shipped.segment(points, 4, views=MAX_VIEWS + 1)
