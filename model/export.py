@@ -168,6 +168,9 @@ def main(argv: list[str] | None = None) -> None:
         "dataset_seed": config["dataset_seed"],
         "pose": pose_prior(args.data, config["dataset_seed"]),
     }
+    if "averaged_epochs" in state:
+        # graspseg-average: the weights are the mean of these epochs, best_val_gmiou the mean's own score.
+        fields["training"]["averaged_epochs"] = state["averaged_epochs"]
     lineage = training_lineage(config)
     if lineage:
         fields["training"]["initialised_from"] = lineage

@@ -14,6 +14,7 @@ import json
 import math
 import time
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +24,14 @@ from tqdm import tqdm
 from model.classes import class_names
 from model.data.dataset import load_split
 from model.evaluation.predict import predict_graspable, score
+from model.metrics import SegmentationScores
 from model.network.build import build_network
 from model.network.dgcnn import class_part_scores
 from model.training.data import batches, cached_resampled, cached_subsets, epoch_order, take_subsets
 from model.training.loss import class_loss_weights, weighted_part_loss
+
+# What an epoch snapshot keeps: enough to export, average or fine-tune from, not to resume.
+SNAPSHOT_KEYS = ("model", "epoch", "best", "elapsed", "config", "loss_weights")
 
 
 def load_config(path: Path) -> dict:
@@ -98,15 +103,41 @@ def append_log(path: Path, fields: list[str], row: dict) -> None:
         writer.writerows([*rows, row])
 
 
+@dataclass(frozen=True)
+class Validation:
+    """The validation clouds a run is judged on each epoch, with their neighbourhoods computed once;
+    training and epoch averaging both score through it, so the two figures compare."""
+
+    class_ids: np.ndarray
+    points: np.ndarray
+    labels: np.ndarray
+    neighbours: np.ndarray
+
+    @classmethod
+    def load(cls, config: dict, data_dir: Path) -> Validation:
+        split = load_split(data_dir / "val.npz")
+        points = int(config.get("val_points", split.points.shape[1]))
+        cache = cached_subsets(split, "val", points, 1, config["k"], config["neighbourhood"], data_dir / "cache")
+        pts, labels = take_subsets(split, cache)
+        return cls(split.class_ids, pts, labels, cache.neighbours[:, 0])
+
+    def score(self, model: torch.nn.Module) -> SegmentationScores:
+        model.eval()
+        return score(predict_graspable(model, self.points, self.class_ids, self.neighbours), self.labels, self.class_ids)
+
+
 def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, max_steps: int | None = None) -> Path:
-    """Train per ``config``; returns the run folder holding best.pt, last.pt, log.csv, curves.png."""
+    """Train per ``config``; returns the run folder holding best.pt, last.pt, log.csv, curves.png.
+
+    Each epoch's weights are also kept, without optimiser state, as ``epochs/epoch_NN.pt``, so that
+    the last epochs of a low-rate run can be averaged afterwards (``graspseg-average``).
+    """
     torch.set_num_threads(int(config.get("threads", 2)))
     torch.manual_seed(config["seed"])
     run = out_root / config["name"]
     run.mkdir(parents=True, exist_ok=True)
     cache_dir = data_dir / "cache"
     train_split = load_split(data_dir / "train.npz")
-    val_split = load_split(data_dir / "val.npz")
     k, method = config["k"], config["neighbourhood"]
     weights_np = class_loss_weights(train_split.labels, train_split.class_ids)
     weights = torch.tensor(weights_np, dtype=torch.float32) if config["weighted_loss"] else None
@@ -133,9 +164,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             model.load_state_dict(torch.load(config["init_from"], weights_only=False)["model"])
             print(f"initialised from {config['init_from']}")
 
-    val_points = int(config.get("val_points", val_split.points.shape[1]))
-    val_cache = cached_subsets(val_split, "val", val_points, 1, k, method, cache_dir)
-    val_pts, val_labels = take_subsets(val_split, val_cache)
+    validation = Validation.load(config, data_dir)
     kinds = list(config["augmentation"].get("resample", []))
     resampled = cached_resampled(train_split, "train", kinds, k, method, cache_dir, seed=config["seed"]) if kinds else None
     fields = ["epoch", "points", "visits", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], "seconds"]
@@ -168,9 +197,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             correct += int((part_scores.argmax(1) == lab).sum())
             seen += lab.numel()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}", acc=f"{correct / seen:.3f}")
-        model.eval()
-        probs = predict_graspable(model, val_pts, val_split.class_ids, val_cache.neighbours[:, 0])
-        scores = score(probs, val_labels, val_split.class_ids)
+        scores = validation.score(model)
         elapsed += time.perf_counter() - started
         row = {
             "epoch": epoch + 1,
@@ -201,6 +228,8 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             state["best"] = best
             torch.save(state, run / "best.pt")
         torch.save(state, run / "last.pt")
+        (run / "epochs").mkdir(exist_ok=True)
+        torch.save({k: state[k] for k in SNAPSHOT_KEYS}, run / "epochs" / f"epoch_{epoch + 1:02d}.pt")
         plot_curves(log_path, run / "curves.png")
     return run
 

@@ -74,6 +74,11 @@ def test_training_command_writes_checkpoints_log_and_resumes(tmp_path):
     assert [r["epoch"] for r in rows] == ["1", "2", "3"]
     state = torch.load(run / "last.pt", weights_only=False)
     assert state["epoch"] == 2 and len(state["loss_weights"]) == 6
+    snapshots = sorted(p.name for p in (run / "epochs").iterdir())
+    assert snapshots == ["epoch_01.pt", "epoch_02.pt", "epoch_03.pt"]
+    last = torch.load(run / "epochs" / "epoch_03.pt", weights_only=False)
+    assert "optimizer" not in last and last["epoch"] == 2
+    assert all(torch.equal(last["model"][key], value) for key, value in state["model"].items())
 
 
 def test_resampled_clouds_join_the_training_mix(tmp_path):
