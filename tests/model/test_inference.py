@@ -66,8 +66,11 @@ def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation
     prior = shipped.up_prior if orientation == "any" else None
     expected = predict_graspable(shipped.network, unit[None], np.array([4]), nb[None], up_prior=prior, views=served_views(4))[0]
     assert seg.views == 4
-    # float32 sums run in another batch shape differ by up to about 6e-5; a wrong view moves 0.1
-    np.testing.assert_allclose(seg.probability, expected, atol=1e-3)
+    # float32 sums run in another batch shape differ by about 1e-6 at the median, and a feature-space
+    # k-NN near-tie can move a point or two by a few thousandths (one of 2,048 by 0.0057 with run 8's
+    # weights); one view too few or too many moves 8-13% of the points by over 1e-3, some by 0.13-0.22.
+    off = np.abs(seg.probability - expected)
+    assert np.mean(off > 1e-3) <= 0.005 and off.max() < 0.05, (np.mean(off > 1e-3), off.max())
     assert object_iou(seg.labels, truth).mean > 0.85 or orientation == "any"
     with pytest.raises(ValueError, match="views"):
         shipped.segment(points, 4, views=MAX_VIEWS + 1)
