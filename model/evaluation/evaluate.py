@@ -90,6 +90,7 @@ def evaluate_sets(
     up_prior: UpPrior | None = None,
     card: dict | None = None,
     views: int = 1,
+    use_cache: bool = True,
 ) -> dict[str, SegmentationScores]:
     """Scores of one network on each named split file that exists under ``data_dir``.
 
@@ -98,6 +99,8 @@ def evaluate_sets(
     the weights' ``card`` the plain sets' scores are cached by sha256 (``cached_scores``); the
     pose-found row is always computed, as it depends on the card's prior and the code's weight.
     ``views`` > 1 averages that many served test-time views, as a request's ``views`` does.
+    ``use_cache=False`` scores every set again (and refreshes the cache): the cache is keyed by
+    weights and data, so it cannot see a change in how the code predicts.
     """
     out = {}
     maps = served_views(views)
@@ -106,7 +109,7 @@ def evaluate_sets(
         if path.exists():
             split = load_split(path)
             if card is not None:
-                out[name] = cached_scores(network, card, split, name, data_dir / "cache", points, views=views)[0]
+                out[name] = cached_scores(network, card, split, name, data_dir / "cache", points, use_cache, views)[0]
             else:
                 out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, views=maps)
             if name == "test_so3" and up_prior is not None:
@@ -150,6 +153,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--views", type=int, default=1, choices=range(1, MAX_VIEWS + 1), help="test-time views averaged, as a request's views (default 1)"
     )
+    parser.add_argument("--no-cache", action="store_true", help="score every set again instead of reusing scores kept by sha256")
     args = parser.parse_args(argv)
     if args.write_card and args.views != 1:
         parser.error("the card records the network alone: --write-card needs --views 1")
@@ -158,7 +162,8 @@ def main(argv: list[str] | None = None) -> None:
     network, card = load_torchscript(args.weights)
     prior = UpPrior.from_card(card) if "pose" in card else None
     k, method = int(card["k"]), card["neighbourhood"]["method"]
-    results = evaluate_sets(network, k, method, args.data, tuple(args.sets), up_prior=prior, card=card, views=args.views)
+    sets = tuple(args.sets)
+    results = evaluate_sets(network, k, method, args.data, sets, up_prior=prior, card=card, views=args.views, use_cache=not args.no_cache)
     print(f"weights {args.weights} sha256 {card['sha256']}" + (f", {args.views} test-time views averaged" if args.views > 1 else ""))
     print(table(results))
     if args.json:

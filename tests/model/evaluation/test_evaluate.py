@@ -44,6 +44,10 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     assert len(kept) == 1
     np.savez(kept[0], per_object=np.zeros(30), class_ids=np.repeat(np.arange(6), 5))
     assert evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card)["test"].gmiou == 0.0
+    # without the cache the set is scored again and the kept scores are refreshed
+    fresh = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card, use_cache=False)["test"]
+    assert fresh.gmiou == pytest.approx(results["test"].gmiou)
+    assert evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card)["test"].gmiou == pytest.approx(fresh.gmiou)
     # test-time views are scored apart from the network alone and cached under their own name
     viewed = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card, views=2)["test"]
     assert viewed.gmiou > 0.0 and len(list((tmp_path / "cache").glob("scores_abababababababab_test_*_p256_v2.npz"))) == 1
