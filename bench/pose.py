@@ -23,7 +23,7 @@ from latency import segment_latency
 from model.classes import class_names
 from model.data.dataset import load_split, make_variant
 from model.evaluation.predict import candidate_probabilities
-from model.geometry.pose import LIKELIHOOD_WEIGHT, UpPrior, candidate_frames
+from model.geometry.pose import LIKELIHOOD_WEIGHT, UpPrior
 from model.inference import Segmenter
 from model.metrics import object_ious, summarize
 from model.training.data import cached_subsets, take_subsets
@@ -45,8 +45,7 @@ def per_candidate(network, card: dict, split, name: str, cache_dir: Path) -> tup
     """(S, 6) IoU of each candidate's labels and (S, 6, N) their probabilities."""
     cache = cached_subsets(split, name, split.points.shape[1], 1, int(card["k"]), card["neighbourhood"]["method"], cache_dir)
     pts, labels = take_subsets(split, cache)
-    frames = np.stack([candidate_frames(p)[0] for p in pts])
-    probs = candidate_probabilities(network, frames, split.class_ids, cache.neighbours[:, 0])
+    _, probs = candidate_probabilities(network, pts, split.class_ids, cache.neighbours[:, 0])
     ious = np.stack([object_ious(probs[:, j] > 0.5, labels) for j in range(probs.shape[1])], axis=1)
     return ious, probs
 

@@ -40,8 +40,7 @@ def predict_graspable(
         return np.mean([_probabilities(network, f, class_ids, neighbours, batch_size) for f in apply_views(framed, views)], axis=0)
     if not np.allclose(views[0], np.eye(3)):
         raise ValueError("with up_prior the first view must be the identity, the one the pose search scores")
-    frames = np.stack([candidate_frames(p)[0] for p in points])
-    probs = candidate_probabilities(network, frames, class_ids, neighbours, batch_size)
+    frames, probs = candidate_probabilities(network, points, class_ids, neighbours, batch_size)
     chosen = np.array([up_prior.choose(p, int(c)) for p, c in zip(probs, class_ids, strict=True)])
     shapes = np.arange(len(points))
     per_view = [probs[shapes, chosen]]
@@ -52,13 +51,16 @@ def predict_graspable(
 
 
 def candidate_probabilities(
-    network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, batch_size: int = 8
-) -> np.ndarray:
-    """(S, 6, N, 3) frames, one per up candidate (``model.geometry.pose.candidate_frames``) ->
-    (S, 6, N): the graspable probability under each."""
+    network: Network, points: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, batch_size: int = 8
+) -> tuple[np.ndarray, np.ndarray]:
+    """(S, N, 3) clouds in the unit sphere -> their (S, 6, N, 3) up-candidate frames
+    (``model.geometry.pose.candidate_frames``) and (S, 6, N) the graspable probability under each.
+    The frames are built here, not by callers, so every caller turns the clouds the same way;
+    they are returned for the views a caller runs on the candidate it keeps."""
+    frames = np.stack([candidate_frames(p)[0] for p in points])
     flat = frames.reshape(-1, *frames.shape[2:])
     probs = _probabilities(network, flat, np.repeat(class_ids, CANDIDATES), np.repeat(neighbours, CANDIDATES, axis=0), batch_size)
-    return probs.reshape(len(frames), CANDIDATES, -1)
+    return frames, probs.reshape(len(frames), CANDIDATES, -1)
 
 
 @torch.inference_mode()
