@@ -30,6 +30,12 @@ class ModelRef(BaseModel):
     sha256: str
 
 
+class Smoothing(BaseModel):
+    k: int = Field(description="mesh neighbours averaged")
+    blend: float = Field(description="weight on the neighbours' mean, 0 to 1")
+    rounds: int = Field(description="times the blend is repeated")
+
+
 class SegmentResponse(BaseModel):
     class_id: int
     class_name: str
@@ -47,6 +53,11 @@ class SegmentResponse(BaseModel):
         "[0, 0, 1] for orientation=up, the one found for orientation=any"
     )
     views: int = Field(1, description="test-time views averaged into the labels (1: the network's frame alone)")
+    smoothing: Smoothing | None = Field(
+        None,
+        description="the smoothing along the mesh applied to the probabilities after the network, as the weights card "
+        "names it: each point blended with the mean of its first k mesh neighbours; null when none",
+    )
     warnings: list[str] = Field(default_factory=list)
 
     model_config = {
@@ -66,6 +77,7 @@ class SegmentResponse(BaseModel):
                     "orientation": "up",
                     "up": [0.0, 0.0, 1.0],
                     "views": 1,
+                    "smoothing": {"k": 20, "blend": 0.7, "rounds": 1},
                     "warnings": [],
                 }
             ]
@@ -116,5 +128,6 @@ def segment_response(result: RequestResult, cls: ObjectClass, card: dict, total_
         orientation=result.orientation,
         up=[round(v, 4) for v in seg.up],
         views=seg.views,
+        smoothing=Smoothing(**seg.smoothing.as_card()) if seg.smoothing else None,
         warnings=[seg.fallback_reason] if seg.fallback_reason else [],
     )

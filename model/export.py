@@ -20,6 +20,7 @@ import torch
 from model.classes import CLASSES
 from model.geometry.neighbourhood import MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
+from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
 from model.weights import card_path, sha256_of
 
@@ -136,6 +137,14 @@ def training_lineage(config: dict) -> list[dict]:
     return chain
 
 
+def parse_smoothing(text: str, parser: argparse.ArgumentParser) -> MeshSmoothing:
+    try:
+        k, blend, rounds = text.split(",")
+        return MeshSmoothing(int(k), float(blend), int(rounds))
+    except ValueError as exc:
+        parser.error(f"--smoothing {text!r}: give K,BLEND,ROUNDS such as 20,0.7,1, or none ({exc})")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Export a training checkpoint to weights/ with its card.")
     parser.add_argument("checkpoint", type=Path)
@@ -143,7 +152,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--version", default="1.0.0")
     parser.add_argument("--name", default=MODEL_NAME, help="model name in the card (baselines: e.g. graspseg-pointnet)")
     parser.add_argument("--data", type=Path, default=Path("data"), help="where the training split is (for the up-axis prior)")
+    parser.add_argument(
+        "--smoothing",
+        default=",".join(str(v) for v in SERVED_SMOOTHING.as_card().values()),
+        help="the smoothing along the mesh served after the network, K,BLEND,ROUNDS (default: %(default)s, "
+        "chosen on validation by bench/postprocess.py), or 'none' to serve the network alone",
+    )
     args = parser.parse_args(argv)
+    smoothing = None if args.smoothing == "none" else parse_smoothing(args.smoothing, parser)
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
     model = build_network(config)
@@ -168,6 +184,8 @@ def main(argv: list[str] | None = None) -> None:
         "dataset_seed": config["dataset_seed"],
         "pose": pose_prior(args.data, config["dataset_seed"]),
     }
+    if smoothing is not None:
+        fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}
     if "averaged_epochs" in state:
         # graspseg-average: the weights are the mean of these epochs, best_val_gmiou the mean's own score.
         fields["training"]["averaged_epochs"] = state["averaged_epochs"]

@@ -14,6 +14,7 @@ from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
 from model.geometry.resample import nearest_sampled, resample_indices
+from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import apply_views, served_views
 from model.network.dgcnn import class_part_scores
 from model.weights import load_torchscript
@@ -32,6 +33,8 @@ class Segmentation:
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     # test-time views averaged (model.geometry.views)
     views: int = 1
+    # the smoothing along the mesh applied after the network (model.geometry.smoothing), if any
+    smoothing: MeshSmoothing | None = None
 
 
 ORIENTATIONS = ("up", "any")
@@ -63,6 +66,7 @@ class Segmenter:
         self.method = card["neighbourhood"]["method"]
         self.alpha = float(card["neighbourhood"].get("alpha", 2.0))
         self.up_prior = UpPrior.from_card(card)
+        self.smoothing = MeshSmoothing.from_card(card)
 
     @classmethod
     def from_file(cls, weights: Path) -> Segmenter:
@@ -74,7 +78,9 @@ class Segmenter:
         """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
         one batch, model.geometry.pose), about six times the network's time. ``views`` > 1
-        averages that many test-time views (model.geometry.views), one forward pass each."""
+        averages that many test-time views (model.geometry.views), one forward pass each. The
+        card's smoothing rule, if any, comes last, after the pose is chosen and the views averaged,
+        as the evaluation applies it (model.evaluation.predict)."""
         if orientation not in ORIENTATIONS:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         maps = served_views(views)
@@ -100,6 +106,8 @@ class Segmenter:
             if views > 1:
                 extra = graspable_probability(self.forward, apply_views(frames[chosen], maps[1:]), cls, nbr)
                 prob_sampled = np.vstack([prob_sampled[None], extra]).mean(axis=0)
+        if self.smoothing is not None:
+            prob_sampled = self.smoothing.apply(prob_sampled, nb.indices)
         t3 = time.perf_counter()
         if len(points) == self.points and np.array_equal(idx, np.arange(self.points)):
             prob = prob_sampled
@@ -119,4 +127,5 @@ class Segmenter:
             fallback_reason=nb.fallback_reason,
             up=tuple(float(v) for v in ups[chosen]),
             views=views,
+            smoothing=self.smoothing,
         )

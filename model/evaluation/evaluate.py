@@ -16,6 +16,7 @@ from model.classes import class_names
 from model.data.dataset import VARIANTS, Split, load_split
 from model.evaluation.predict import IDENTITY, Network, predict_graspable, score
 from model.geometry.pose import UpPrior
+from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import MAX_VIEWS, served_views
 from model.metrics import SegmentationScores, summarize
 from model.training.data import cached_subsets, take_subsets
@@ -35,14 +36,16 @@ def split_probabilities(
     points: int | None = None,
     up_prior: UpPrior | None = None,
     views: Sequence[np.ndarray] = IDENTITY,
+    smoothing: MeshSmoothing | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The points scored, their labels and the graspable probabilities, (S, P, 3), (S, P), (S, P),
     for analyses that need more than the scores; neighbourhoods are cached under ``cache_dir`` by
     ``name``. With ``up_prior`` the pose is found first, as for the service's ``orientation=any``;
-    ``views`` as in ``predict_graspable``."""
+    ``views`` and ``smoothing`` as in ``predict_graspable``."""
     cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
     pts, labels = take_subsets(split, cache)
-    return pts, labels, predict_graspable(network, pts, split.class_ids, cache.neighbours[:, 0], up_prior=up_prior, views=views)
+    nbr = cache.neighbours[:, 0]
+    return pts, labels, predict_graspable(network, pts, split.class_ids, nbr, up_prior=up_prior, views=views, smoothing=smoothing)
 
 
 def evaluate_split(
@@ -55,26 +58,36 @@ def evaluate_split(
     points: int | None = None,
     up_prior: UpPrior | None = None,
     views: Sequence[np.ndarray] = IDENTITY,
+    smoothing: MeshSmoothing | None = None,
 ) -> SegmentationScores:
     """Scores of one network on one split (``split_probabilities`` scored with the one IoU)."""
-    _, labels, probs = split_probabilities(network, k, method, split, name, cache_dir, points, up_prior, views)
+    _, labels, probs = split_probabilities(network, k, method, split, name, cache_dir, points, up_prior, views, smoothing)
     return score(probs, labels, split.class_ids)
 
 
 def cached_scores(
-    network: Network, card: dict, split: Split, name: str, cache_dir: Path, points: int | None, use_cache: bool = True, views: int = 1
+    network: Network,
+    card: dict,
+    split: Split,
+    name: str,
+    cache_dir: Path,
+    points: int | None,
+    use_cache: bool = True,
+    views: int = 1,
+    smoothing: MeshSmoothing | None = None,
 ) -> tuple[SegmentationScores, bool]:
     """Scores of exported weights on one set, kept under ``cache_dir`` by the weights' sha256 and
     the set's fingerprint, so a rerun, or the report after ``graspseg-evaluate``, evaluates only
-    what it has not seen. ``views``: served test-time views averaged (``model.geometry.views``).
-    Returns the scores and whether they came from the cache."""
-    suffix = f"_v{views}" if views > 1 else ""
+    what it has not seen. ``views``: served test-time views averaged (``model.geometry.views``);
+    ``smoothing``: the rule applied after the network (``model.geometry.smoothing``), None for the
+    network alone. Returns the scores and whether they came from the cache."""
+    suffix = (f"_v{views}" if views > 1 else "") + (f"_s{smoothing.tag()}" if smoothing else "")
     path = cache_dir / f"scores_{card['sha256'][:16]}_{name}_{split.fingerprint()}_p{points or split.points.shape[1]}{suffix}.npz"
     if use_cache and path.exists():
         with np.load(path) as z:
             return summarize(z["per_object"], z["class_ids"]), True
     k, method = int(card["k"]), card["neighbourhood"]["method"]
-    scores = evaluate_split(network, k, method, split, name, cache_dir, points, views=served_views(views))
+    scores = evaluate_split(network, k, method, split, name, cache_dir, points, views=served_views(views), smoothing=smoothing)
     cache_dir.mkdir(parents=True, exist_ok=True)
     np.savez(path, per_object=scores.per_object, class_ids=scores.class_ids)
     return scores, False
@@ -91,6 +104,7 @@ def evaluate_sets(
     card: dict | None = None,
     views: int = 1,
     use_cache: bool = True,
+    smoothing: MeshSmoothing | None = None,
 ) -> dict[str, SegmentationScores]:
     """Scores of one network on each named split file that exists under ``data_dir``.
 
@@ -100,7 +114,8 @@ def evaluate_sets(
     pose-found row is always computed, as it depends on the card's prior and the code's weight.
     ``views`` > 1 averages that many served test-time views, as a request's ``views`` does.
     ``use_cache=False`` scores every set again (and refreshes the cache): the cache is keyed by
-    weights and data, so it cannot see a change in how the code predicts.
+    weights and data, so it cannot see a change in how the code predicts. ``smoothing`` is applied
+    after the network on every set, as the service does when the card names a rule.
     """
     out = {}
     maps = served_views(views)
@@ -109,11 +124,11 @@ def evaluate_sets(
         if path.exists():
             split = load_split(path)
             if card is not None:
-                out[name] = cached_scores(network, card, split, name, data_dir / "cache", points, use_cache, views)[0]
+                out[name] = cached_scores(network, card, split, name, data_dir / "cache", points, use_cache, views, smoothing)[0]
             else:
-                out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, views=maps)
+                out[name] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, views=maps, smoothing=smoothing)
             if name == "test_so3" and up_prior is not None:
-                out[POSE_FOUND] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, up_prior, maps)
+                out[POSE_FOUND] = evaluate_split(network, k, method, split, name, data_dir / "cache", points, up_prior, maps, smoothing)
     return out
 
 
@@ -154,17 +169,25 @@ def main(argv: list[str] | None = None) -> None:
         "--views", type=int, default=1, choices=range(1, MAX_VIEWS + 1), help="test-time views averaged, as a request's views (default 1)"
     )
     parser.add_argument("--no-cache", action="store_true", help="score every set again instead of reusing scores kept by sha256")
+    parser.add_argument(
+        "--network-only", action="store_true", help="leave out the smoothing the card names (postprocess.smoothing): the network alone"
+    )
     args = parser.parse_args(argv)
-    if args.write_card and args.views != 1:
-        parser.error("the card records the network alone: --write-card needs --views 1")
+    if args.write_card and (args.views != 1 or args.network_only):
+        parser.error("the card records what a plain request is served: --write-card needs --views 1 and no --network-only")
     if not (args.data / "test.npz").exists():
         raise SystemExit(f"no test split under {args.data}: run `graspseg-dataset --out {args.data}` first")
     network, card = load_torchscript(args.weights)
     prior = UpPrior.from_card(card) if "pose" in card else None
     k, method = int(card["k"]), card["neighbourhood"]["method"]
+    smoothing = None if args.network_only else MeshSmoothing.from_card(card)
     sets = tuple(args.sets)
-    results = evaluate_sets(network, k, method, args.data, sets, up_prior=prior, card=card, views=args.views, use_cache=not args.no_cache)
-    print(f"weights {args.weights} sha256 {card['sha256']}" + (f", {args.views} test-time views averaged" if args.views > 1 else ""))
+    results = evaluate_sets(
+        network, k, method, args.data, sets, up_prior=prior, card=card, views=args.views, use_cache=not args.no_cache, smoothing=smoothing
+    )
+    viewed = f", {args.views} test-time views averaged" if args.views > 1 else ""
+    served = f", smoothed along the mesh {smoothing.tag()}" if smoothing else ", the network alone (no smoothing)"
+    print(f"weights {args.weights} sha256 {card['sha256']}{viewed}{served}")
     print(table(results))
     if args.json:
         print(json.dumps(as_metrics(results)))
@@ -174,6 +197,7 @@ def main(argv: list[str] | None = None) -> None:
         card["metrics"] = {
             "test_sets": as_metrics(results),
             "points": int(card["points"]),
+            "smoothing": smoothing.as_card() if smoothing else None,
             "command": f"graspseg-evaluate --weights {args.weights} --data {args.data} --sets {' '.join(args.sets)}",
         }
         path.write_text(json.dumps(card, indent=2) + "\n")

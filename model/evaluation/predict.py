@@ -9,6 +9,7 @@ import torch
 
 from model.geometry.normalize import to_network_frame
 from model.geometry.pose import CANDIDATES, UpPrior, candidate_frames
+from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import apply_views, served_views
 from model.inference import graspable_probability
 from model.metrics import SegmentationScores, object_ious, summarize
@@ -26,15 +27,30 @@ def predict_graspable(
     batch_size: int = 8,
     up_prior: UpPrior | None = None,
     views: Sequence[np.ndarray] = IDENTITY,
+    smoothing: MeshSmoothing | None = None,
 ) -> np.ndarray:
     """(S, N, 3) points -> (S, N) graspable probability, softmax over the class's two parts.
 
     With ``up_prior`` the pose is taken as unknown and found as the service does for
     ``orientation=any``: six candidate poses per shape, the most believable kept. ``views`` are
     3 x 3 maps applied after the canonical frame or the pose found, their probabilities averaged,
-    as the service does for a request's ``views`` (``model.geometry.views``).
+    as the service does for a request's ``views`` (``model.geometry.views``). ``smoothing``, last,
+    as the service does when the weights card names a rule (``model.geometry.smoothing``); the pose
+    is chosen on the network's own probabilities.
     """
-    views = tuple(views)
+    probs = _unsmoothed(network, points, class_ids, neighbours, batch_size, up_prior, tuple(views))
+    return probs if smoothing is None else smoothing.apply(probs, neighbours)
+
+
+def _unsmoothed(
+    network: Network,
+    points: np.ndarray,
+    class_ids: np.ndarray,
+    neighbours: np.ndarray,
+    batch_size: int,
+    up_prior: UpPrior | None,
+    views: tuple[np.ndarray, ...],
+) -> np.ndarray:
     if up_prior is None:
         framed = np.stack([to_network_frame(p) for p in points])
         return np.mean([_probabilities(network, f, class_ids, neighbours, batch_size) for f in apply_views(framed, views)], axis=0)

@@ -191,3 +191,23 @@ def test_micro_batched_service_answers_like_the_default(client, settings):
         assert all(r.status_code == 200 for r in answers)
         assert all(r.json()["labels"] == expected for r in answers)
         assert batcher.clouds_run >= 8 and batcher.batches_run <= batcher.clouds_run
+
+
+def test_the_answer_names_the_smoothing_the_card_serves(client, settings, random_weights, tmp_path):
+    import json
+    import shutil
+
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+
+    data = (EXAMPLES / "mug.ply").read_bytes()
+    assert _post(client, data).json()["smoothing"] is None  # the fixture's card names none
+    weights = tmp_path / "smoothed.pt"
+    shutil.copy(random_weights, weights)
+    card = json.loads(random_weights.with_suffix(".json").read_text())
+    card["postprocess"] = {"smoothing": {"k": 10, "blend": 0.5, "rounds": 2}}
+    weights.with_suffix(".json").write_text(json.dumps(card))
+    with TestClient(create_app(settings.model_copy(update={"weights": weights}))) as c:
+        body = _post(c, data).json()
+    assert body["smoothing"] == {"k": 10, "blend": 0.5, "rounds": 2}

@@ -4,7 +4,7 @@ import warnings
 import pytest
 import torch
 
-from model.export import example_inputs, training_lineage
+from model.export import example_inputs, main, training_lineage
 from model.network.dgcnn import DGCNNPartSeg
 from model.weights import WeightsError, load_torchscript
 
@@ -57,3 +57,10 @@ def test_the_card_accounts_for_every_run_in_a_chain_of_fine_tunes(tmp_path):
     assert [stage.get("epochs") for stage in chain] == [4, 8, None]
     assert chain[1]["wall_time_s"] == 300 and "not on disk" in chain[2]["missing"]
     assert training_lineage({"name": "from scratch"}) == []
+
+
+@pytest.mark.parametrize("text", ["20,0.7", "k20,0.7,1", "20,1.5,1"])
+def test_a_malformed_smoothing_rule_is_refused_before_anything_is_loaded(text, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main([str(tmp_path / "missing.pt"), "--smoothing", text])
+    assert "K,BLEND,ROUNDS" in capsys.readouterr().err

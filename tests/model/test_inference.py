@@ -64,7 +64,9 @@ def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation
     first = to_network_frame(unit) if orientation == "up" else candidate_frames(unit)[0][0]
     nb = neighbourhood(first, shipped.k, shipped.method, shipped.alpha).indices
     prior = shipped.up_prior if orientation == "any" else None
-    expected = predict_graspable(shipped.network, unit[None], np.array([4]), nb[None], up_prior=prior, views=served_views(4))[0]
+    expected = predict_graspable(
+        shipped.network, unit[None], np.array([4]), nb[None], up_prior=prior, views=served_views(4), smoothing=shipped.smoothing
+    )[0]
     assert seg.views == 4
     # float32 sums run in another batch shape differ by about 1e-6 at the median, and a feature-space
     # k-NN near-tie can move a point or two by a few thousandths (one of 2,048 by 0.0057 with run 8's
@@ -74,3 +76,25 @@ def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation
     assert object_iou(seg.labels, truth).mean > 0.85 or orientation == "any"
     with pytest.raises(ValueError, match="views"):
         shipped.segment(points, 4, views=MAX_VIEWS + 1)
+
+
+def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
+    """A card without ``postprocess.smoothing`` serves the network alone; with a rule, the served
+    probabilities are that rule applied to the network's, over the mesh neighbourhood served."""
+    from model.geometry.neighbourhood import neighbourhood
+    from model.geometry.normalize import normalize_points, to_network_frame
+    from model.geometry.smoothing import MeshSmoothing
+
+    points, truth = mug
+    card = {key: value for key, value in shipped.card.items() if key != "postprocess"}
+    alone = Segmenter(shipped.network, card)
+    assert alone.smoothing is None
+    raw = alone.segment(points, 4)
+    assert raw.smoothing is None
+    rule = MeshSmoothing(k=10, blend=0.5, rounds=2)
+    smoothed = Segmenter(shipped.network, {**card, "postprocess": {"smoothing": rule.as_card()}}).segment(points, 4)
+    assert smoothed.smoothing == rule
+    nb = neighbourhood(to_network_frame(normalize_points(points)[0]), shipped.k, shipped.method, shipped.alpha).indices
+    np.testing.assert_allclose(smoothed.probability, rule.apply(raw.probability, nb), atol=1e-5)
+    assert not np.allclose(smoothed.probability, raw.probability, atol=1e-3)
+    assert object_iou(smoothed.labels, truth).mean > 0.85

@@ -2,13 +2,15 @@ import numpy as np
 import pytest
 import torch
 
-from model.data.dataset import build_dataset
-from model.evaluation.evaluate import EVAL_SETS, POSE_FOUND, as_metrics, evaluate_sets, table
+from model.data.dataset import build_dataset, load_split
+from model.evaluation.evaluate import EVAL_SETS, POSE_FOUND, as_metrics, evaluate_sets, split_probabilities, table
 from model.evaluation.predict import predict_graspable, score
 from model.export import pose_prior
 from model.geometry.pose import UpPrior
+from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import served_views
 from model.network.dgcnn import DGCNNPartSeg
+from model.training.data import cached_subsets
 
 
 def test_evaluation_covers_test_and_every_variant(tmp_path):
@@ -51,6 +53,18 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     # test-time views are scored apart from the network alone and cached under their own name
     viewed = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card, views=2)["test"]
     assert viewed.gmiou > 0.0 and len(list((tmp_path / "cache").glob("scores_abababababababab_test_*_p256_v2.npz"))) == 1
+    # so is a smoothing rule, applied to the network's probabilities over the cached neighbourhoods
+    rule = MeshSmoothing(k=20, blend=0.7)
+    smoothed = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, card=card, smoothing=rule)["test"]
+    assert len(list((tmp_path / "cache").glob(f"scores_abababababababab_test_*_p256_s{rule.tag()}.npz"))) == 1
+    plain = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, smoothing=rule)["test"]
+    assert plain.gmiou == pytest.approx(smoothed.gmiou)
+    split = load_split(tmp_path / "test.npz")
+    _, _, raw = split_probabilities(model, 20, "mesh", split, "test", tmp_path / "cache", 256)
+    _, _, served = split_probabilities(model, 20, "mesh", split, "test", tmp_path / "cache", 256, smoothing=rule)
+    nbr = cached_subsets(split, "test", 256, 1, 20, "mesh", tmp_path / "cache").neighbours[:, 0]
+    np.testing.assert_allclose(served, rule.apply(raw, nbr), atol=1e-6)
+    assert np.abs(served - raw).max() > 1e-5  # an untrained network's probabilities barely vary, so the moves are small
 
 
 def test_perfect_scores_reach_100():

@@ -5,6 +5,7 @@ import torch
 
 from model.data.dataset import build_dataset
 from model.export import main as export_main
+from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
 from model.training.average import AverageError, average_snapshots, average_weights, main
 from model.training.train import load_config, train
@@ -47,5 +48,10 @@ def test_a_runs_epochs_average_into_a_loadable_scored_checkpoint(tmp_path, capsy
     assert f"validation gmIoU {saved['best']:.2f}" in printed and 0.0 <= saved["best"] <= 100.0
 
     export_main([str(tmp_path / "average.pt"), "--out", str(tmp_path / "weights" / "avg.pt"), "--data", str(tmp_path / "data")])
-    training = json.loads((tmp_path / "weights" / "avg.json").read_text())["training"]
+    card = json.loads((tmp_path / "weights" / "avg.json").read_text())
+    training = card["training"]
     assert training["averaged_epochs"] == [1, 2] and training["best_val_gmiou"] == round(saved["best"], 2)
+    assert MeshSmoothing.from_card(card) == SERVED_SMOOTHING  # export records the served rule by default
+    plain = [str(tmp_path / "average.pt"), "--out", str(tmp_path / "plain.pt"), "--data", str(tmp_path / "data"), "--smoothing", "none"]
+    export_main(plain)
+    assert "postprocess" not in json.loads((tmp_path / "plain.json").read_text())
