@@ -70,9 +70,9 @@ BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_knn_weighted dgcnn_me
 baselines: dataset  ## train the report's other methods, one after the other (resumable: ARGS=--resume)
 	for b in $(BASELINES); do $(BIN)/graspseg-train configs/partseg_$$b.toml $(ARGS) || exit 1; done
 
-export-baselines: dataset  ## export them to weights/baselines/ with their test-split metrics (the report has the rest)
+export-baselines: dataset  ## export them to weights/baselines/ with their test-split metrics (the report has the rest); networks alone, no smoothing
 	for b in $(BASELINES); do \
-	  $(BIN)/graspseg-export runs/partseg_$$b/best.pt --out weights/baselines/$$b.pt --name graspseg-$$b && \
+	  $(BIN)/graspseg-export runs/partseg_$$b/best.pt --out weights/baselines/$$b.pt --name graspseg-$$b --smoothing none && \
 	  $(BIN)/graspseg-evaluate --weights weights/baselines/$$b.pt --data data --sets test --write-card || exit 1; done
 
 report: dataset  ## reports/benchmark.md and its figures, from the committed weights (about 15 min)

@@ -34,7 +34,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"skipped: {folder} does not exist (the real objects are not part of the repository)")
         return 0
     segmenter = Segmenter.from_file(args.weights)
-    print(f"weights {args.weights} sha256 {segmenter.card['sha256']}")
+    served = segmenter.smoothing.tag() if segmenter.smoothing else "none"
+    print(f"weights {args.weights} sha256 {segmenter.card['sha256']}, smoothing along the mesh: {served}")
     print("| class | objects | up axis | mIoU | graspable IoU | floor (nothing graspable) | graspable share called / true |")
     print("|---|---|---|---|---|---|---|")
     objects = list(iter_objects(args.root))

@@ -195,7 +195,9 @@ def run_report(
         "",
         "IoU per object = mean of the graspable and the non-graspable part IoU (`model/metrics.py`); class mIoU = mean "
         "over the class's objects; gmIoU = mean over classes. All in percent. The *floor* row is what answering "
-        "'nothing is graspable' scores: read every IoU against it.",
+        "'nothing is graspable' scores: read every IoU against it. Every row is the network alone: the smoothing "
+        "along the mesh that the service applies after the network when a card names one (`postprocess.smoothing`) "
+        "is left out, so the methods compare as networks; `graspseg-evaluate` gives the served figures.",
         "",
         "## Methods",
         "",
