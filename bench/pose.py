@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
     network, card = load_torchscript(args.weights)
-    prior = UpPrior.from_card(card, with_share=True)
+    prior = UpPrior.from_card(card)
     cache_dir = args.data / "cache"
     t0 = time.perf_counter()
     val = make_variant("so3", load_split(args.data / "val.npz"), seed=VAL_SO3_SEED)
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         f"Made by `python bench/pose.py --weights {shown(args.weights)}` (weights sha256 {card['sha256'][:16]}…), "
         f"{time.perf_counter() - t0:.0f} s on this machine. gmIoU in percent; the validation split is put in random "
-        f"poses with seed {VAL_SO3_SEED}. The service uses weight {LIKELIHOOD_WEIGHT:g} (model.geometry.pose), "
+        f"poses with seed {VAL_SO3_SEED}. The service uses weight {LIKELIHOOD_WEIGHT:g} with the share rule (model.geometry.pose), "
         "chosen on the validation column.",
         "",
         "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",

@@ -22,8 +22,8 @@ from model.geometry.normalize import to_network_frame
 
 CANDIDATES = 6
 # Weight of the labels' mean log-confidence against the log prior of the principal axis; chosen
-# on the validation split in random SO(3) poses (bench/pose.py prints the sweep): 300 with the
-# weights shipped now (90.35 against 89.63 for the 100 chosen with earlier weights).
+# on the validation split in random SO(3) poses (bench/pose.py prints the sweep): 300, with the
+# share rule, for the weights shipped now (92.42 against 92.24 for 100 and 92.37 for 1000).
 LIKELIHOOD_WEIGHT = 300.0
 
 
@@ -36,10 +36,12 @@ class UpPrior:
     share_range: np.ndarray | None = None
 
     @classmethod
-    def from_card(cls, card: dict, with_share: bool = False) -> UpPrior:
+    def from_card(cls, card: dict, with_share: bool = True) -> UpPrior:
         """The weights card's prior (written by model.export.pose_prior); flat for weights exported
-        without it. ``with_share`` adds the graspable-share ranges, a rule bench/pose.py measures
-        but the service does not use: it scored lower on validation (docs/pose.md)."""
+        without it. ``with_share`` (the service's rule) adds the graspable-share ranges: with run
+        8's and run 9's weights it scored 0.6-0.7 higher on validation in random poses than the
+        prior and confidence alone, and lifted real knives with the pose found from 40.0 to 56.8
+        (docs/pose.md, README); bench/pose.py measures both."""
         pose = card.get("pose", {})
         counts = pose.get("up_rank_counts", {})
         shares = pose.get("graspable_share_range")
@@ -109,8 +111,8 @@ def choose_up(
     ``probabilities`` is (6, N), the graspable probability under each candidate. With
     ``share_range`` (the class's least and greatest graspable share in training), candidates
     whose labels fall outside it are passed over while any candidate falls inside. That catches a
-    mug on its side labelled "all body" with confidence, but over the validation split it cost
-    more than it saved (docs/pose.md), so the service leaves it out.
+    mug on its side labelled "all body" with confidence, or a knife turned so that most of it
+    looks like handle; the service uses it (``UpPrior.from_card``).
     """
     p = np.clip(np.asarray(probabilities, dtype=np.float64), 1e-7, 1 - 1e-7)
     confidence = np.log(np.maximum(p, 1.0 - p)).mean(axis=1)

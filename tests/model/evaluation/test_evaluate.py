@@ -26,8 +26,8 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     assert set(as_metrics(results)["test"]["class_miou"]) == {"bottle", "eyeglasses", "headphones", "knife", "mug", "scissors"}
 
     card = {"pose": pose_prior(tmp_path, 0)}
-    prior = UpPrior.from_card(card, with_share=True)
-    assert UpPrior.from_card(card).share_range is None
+    prior = UpPrior.from_card(card)
+    assert UpPrior.from_card(card, with_share=False).share_range is None
     counts = prior.rank_counts
     assert counts.shape == (6, 3) and counts.sum() == 30 and (counts.sum(axis=1) == 5).all()
     assert counts[0, 2] == 5  # bottles stand on their longest axis
