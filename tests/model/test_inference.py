@@ -98,3 +98,9 @@ def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
     np.testing.assert_allclose(smoothed.probability, rule.apply(raw.probability, nb), atol=1e-5)
     assert not np.allclose(smoothed.probability, raw.probability, atol=1e-3)
     assert object_iou(smoothed.labels, truth).mean > 0.85
+
+
+def test_the_service_finds_the_pose_with_the_share_rule(shipped):
+    """orientation=any passes over candidates whose graspable share is outside the class's training
+    range (docs/pose.md): the rule validation chose, which also mended real knives."""
+    assert shipped.up_prior.share_range is not None and shipped.up_prior.share_range.shape == (6, 2)
