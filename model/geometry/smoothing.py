@@ -32,14 +32,14 @@ class MeshSmoothing:
         """(S, N) probabilities and (S, N, >= k) neighbour indices, or (N,) and (N, >= k), smoothed;
         blended in float64, returned in the input's float type."""
         dtype = np.asarray(probabilities).dtype
-        probs = np.asarray(probabilities, dtype=np.float64)
+        probs, nbr = np.asarray(probabilities, dtype=np.float64), np.asarray(neighbours)
         single = probs.ndim == 1
         if single:
-            probs, neighbours = probs[None], np.asarray(neighbours)[None]
-        if neighbours.shape[-1] < self.k:
-            raise ValueError(f"smoothing over {self.k} neighbours needs at least that many, got {neighbours.shape[-1]}")
+            probs, nbr = probs[None], nbr[None]
+        if nbr.shape[-1] < self.k:
+            raise ValueError(f"smoothing over {self.k} neighbours needs at least that many, got {nbr.shape[-1]}")
         s, n = probs.shape
-        idx = np.asarray(neighbours)[:, :, : self.k].reshape(s, n * self.k)
+        idx = nbr[:, :, : self.k].reshape(s, n * self.k)
         for _ in range(self.rounds):
             probs = (1 - self.blend) * probs + self.blend * np.take_along_axis(probs, idx, axis=1).reshape(s, n, self.k).mean(axis=2)
         return (probs[0] if single else probs).astype(dtype)
