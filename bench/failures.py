@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.classes:
         split = split.take(np.flatnonzero(np.isin(split.class_ids, [resolve_class(c).id for c in args.classes])))
     k, method = int(card["k"]), card["neighbourhood"]["method"]
-    points, labels, probs = split_probabilities(network, k, method, split, args.split, args.data / "cache", int(card["points"]))
+    points, labels, _, probs = split_probabilities(network, k, method, split, args.split, args.data / "cache", int(card["points"]))
     scores = score(probs, labels, split.class_ids)
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
     print("class mIoU: " + ", ".join(f"{name} {value:.2f}" for name, value in scores.per_class.items()))

@@ -29,7 +29,6 @@ from model.data.dataset import load_split
 from model.evaluation.evaluate import EVAL_SETS, scores_table, split_probabilities
 from model.evaluation.predict import score
 from model.geometry.smoothing import MeshSmoothing
-from model.training.data import cached_subsets
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 # (k neighbours, blend a, rounds)
@@ -74,9 +73,8 @@ def main(argv: list[str] | None = None) -> None:
     sets = {}
     for name in SETS:
         split = load_split(args.data / f"{name}.npz")
-        _, labels, probs = split_probabilities(network, k, method, split, name, cache_dir)
-        neighbours = cached_subsets(split, name, split.points.shape[1], 1, k, method, cache_dir).neighbours[:, 0]
-        sets[name] = (probs, labels, np.asarray(neighbours), split.class_ids)
+        scored = split_probabilities(network, k, method, split, name, cache_dir)
+        sets[name] = (scored.probs, scored.labels, scored.neighbours, split.class_ids)
 
     def scores(name: str, rule):
         """A rule's probabilities scored by the evaluation's one threshold (``score``)."""

@@ -137,14 +137,6 @@ def training_lineage(config: dict) -> list[dict]:
     return chain
 
 
-def parse_smoothing(text: str, parser: argparse.ArgumentParser) -> MeshSmoothing:
-    try:
-        k, blend, rounds = text.split(",")
-        return MeshSmoothing(int(k), float(blend), int(rounds))
-    except ValueError as exc:
-        parser.error(f"--smoothing {text!r}: give K,BLEND,ROUNDS such as 20,0.7,1, or none ({exc})")
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Export a training checkpoint to weights/ with its card.")
     parser.add_argument("checkpoint", type=Path)
@@ -154,12 +146,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--data", type=Path, default=Path("data"), help="where the training split is (for the up-axis prior)")
     parser.add_argument(
         "--smoothing",
-        default=",".join(str(v) for v in SERVED_SMOOTHING.as_card().values()),
+        default=SERVED_SMOOTHING.spec(),
         help="the smoothing along the mesh served after the network, K,BLEND,ROUNDS (default: %(default)s, "
         "chosen on validation by bench/postprocess.py), or 'none' to serve the network alone",
     )
     args = parser.parse_args(argv)
-    smoothing = None if args.smoothing == "none" else parse_smoothing(args.smoothing, parser)
+    try:
+        smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
+    except ValueError as exc:
+        parser.error(f"--smoothing {args.smoothing!r}: {exc}; give K,BLEND,ROUNDS such as 20,0.7,1, or none")
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
     model = build_network(config)

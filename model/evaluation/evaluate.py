@@ -9,6 +9,7 @@ import argparse
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,6 +27,17 @@ EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
 POSE_FOUND = "test_so3_orientation_any"
 
 
+class SplitProbabilities(NamedTuple):
+    """What scoring a split saw, for analyses that need more than the scores: the points scored
+    (S, P, 3), their labels (S, P), the mesh neighbours the network was given (S, P, k) (a
+    post-processing rule reuses them, as the service does) and the graspable probabilities (S, P)."""
+
+    points: np.ndarray
+    labels: np.ndarray
+    neighbours: np.ndarray
+    probs: np.ndarray
+
+
 def split_probabilities(
     network: Network,
     k: int,
@@ -37,15 +49,15 @@ def split_probabilities(
     up_prior: UpPrior | None = None,
     views: Sequence[np.ndarray] = IDENTITY,
     smoothing: MeshSmoothing | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The points scored, their labels and the graspable probabilities, (S, P, 3), (S, P), (S, P),
-    for analyses that need more than the scores; neighbourhoods are cached under ``cache_dir`` by
-    ``name``. With ``up_prior`` the pose is found first, as for the service's ``orientation=any``;
-    ``views`` and ``smoothing`` as in ``predict_graspable``."""
+) -> SplitProbabilities:
+    """One split scored by the network; neighbourhoods are cached under ``cache_dir`` by ``name``.
+    With ``up_prior`` the pose is found first, as for the service's ``orientation=any``; ``views``
+    and ``smoothing`` as in ``predict_graspable``."""
     cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
     pts, labels = take_subsets(split, cache)
-    nbr = cache.neighbours[:, 0]
-    return pts, labels, predict_graspable(network, pts, split.class_ids, nbr, up_prior=up_prior, views=views, smoothing=smoothing)
+    nbr = np.asarray(cache.neighbours[:, 0])
+    probs = predict_graspable(network, pts, split.class_ids, nbr, up_prior=up_prior, views=views, smoothing=smoothing)
+    return SplitProbabilities(pts, labels, nbr, probs)
 
 
 def evaluate_split(
@@ -61,8 +73,8 @@ def evaluate_split(
     smoothing: MeshSmoothing | None = None,
 ) -> SegmentationScores:
     """Scores of one network on one split (``split_probabilities`` scored with the one IoU)."""
-    _, labels, probs = split_probabilities(network, k, method, split, name, cache_dir, points, up_prior, views, smoothing)
-    return score(probs, labels, split.class_ids)
+    scored = split_probabilities(network, k, method, split, name, cache_dir, points, up_prior, views, smoothing)
+    return score(scored.probs, scored.labels, split.class_ids)
 
 
 def cached_scores(

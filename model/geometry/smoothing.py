@@ -47,6 +47,19 @@ class MeshSmoothing:
     def as_card(self) -> dict:
         return {"k": self.k, "blend": self.blend, "rounds": self.rounds}
 
+    def spec(self) -> str:
+        """The rule as ``K,BLEND,ROUNDS``, the form ``parse`` reads (export's ``--smoothing``)."""
+        return f"{self.k},{self.blend:g},{self.rounds}"
+
+    @classmethod
+    def parse(cls, text: str) -> MeshSmoothing:
+        """A rule from ``K,BLEND,ROUNDS`` such as ``20,0.7,1``; ValueError names what is wrong."""
+        parts = text.split(",")
+        if len(parts) != 3:
+            raise ValueError(f"a rule is three comma-separated values, got {len(parts)}")
+        k, blend, rounds = parts
+        return cls(int(k), float(blend), int(rounds))
+
     def tag(self) -> str:
         """A short name for file names and tables."""
         return f"k{self.k}_a{self.blend:g}_r{self.rounds}"

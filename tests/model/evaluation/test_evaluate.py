@@ -60,11 +60,12 @@ def test_evaluation_covers_test_and_every_variant(tmp_path):
     plain = evaluate_sets(model, 20, "mesh", tmp_path, ("test",), points=256, smoothing=rule)["test"]
     assert plain.gmiou == pytest.approx(smoothed.gmiou)
     split = load_split(tmp_path / "test.npz")
-    _, _, raw = split_probabilities(model, 20, "mesh", split, "test", tmp_path / "cache", 256)
-    _, _, served = split_probabilities(model, 20, "mesh", split, "test", tmp_path / "cache", 256, smoothing=rule)
+    raw = split_probabilities(model, 20, "mesh", split, "test", tmp_path / "cache", 256)
+    served = split_probabilities(model, 20, "mesh", split, "test", tmp_path / "cache", 256, smoothing=rule).probs
     nbr = cached_subsets(split, "test", 256, 1, 20, "mesh", tmp_path / "cache").neighbours[:, 0]
-    np.testing.assert_allclose(served, rule.apply(raw, nbr), atol=1e-6)
-    assert np.abs(served - raw).max() > 1e-5  # an untrained network's probabilities barely vary, so the moves are small
+    np.testing.assert_array_equal(raw.neighbours, nbr)  # the neighbours handed back are the ones cached
+    np.testing.assert_allclose(served, rule.apply(raw.probs, raw.neighbours), atol=1e-6)
+    assert np.abs(served - raw.probs).max() > 1e-5  # an untrained network's probabilities barely vary, so the moves are small
 
 
 def test_perfect_scores_reach_100():

@@ -46,3 +46,11 @@ def test_the_card_round_trip():
     assert MeshSmoothing.from_card({"postprocess": {}}) is None
     card = {"postprocess": {"smoothing": {**SERVED_SMOOTHING.as_card(), "source": "test"}}}
     assert MeshSmoothing.from_card(card) == SERVED_SMOOTHING
+
+
+def test_the_text_form_round_trip():
+    assert MeshSmoothing.parse(SERVED_SMOOTHING.spec()) == SERVED_SMOOTHING
+    assert MeshSmoothing.parse("8,0.25,3") == MeshSmoothing(k=8, blend=0.25, rounds=3)
+    for bad, why in (("20,0.7", "three comma-separated"), ("k20,0.7,1", "invalid literal"), ("20,1.5,1", "smoothing needs")):
+        with pytest.raises(ValueError, match=why):
+            MeshSmoothing.parse(bad)
