@@ -1,0 +1,67 @@
+"""glibc malloc settings, the one place the project calls ``mallopt``.
+
+Keeping freed tensor memory in the process instead of handing it back to the kernel:
+
+glibc serves any allocation over its mmap threshold (at most 32 MB) with a fresh ``mmap`` and
+returns it with ``munmap`` when freed. The network's edge tensors are larger than that (a batch
+of 8 clouds of 2,048 points with 20 neighbours and 64 channels is 84 MB), so every training step
+mapped, zero-filled and unmapped gigabytes: about 300,000 page faults a second, half the CPU time
+spent in the kernel, and one step at batch 8 took 10 s on two cores where it takes 2.8 s with the
+memory kept (``bench/allocator.py`` measures both). Raising the mmap and trim thresholds makes
+glibc reuse its heap; the cost is that the process keeps its peak footprint rather than
+shrinking after a large batch.
+
+Applied once, when ``model`` is imported, so that training, evaluation, the benches and the
+service all get it. It does nothing off glibc, when the user has set ``MALLOC_MMAP_THRESHOLD_``
+(their setting wins), or with ``GRASPSEG_KEEP_FREED_MEMORY=0`` (glibc's own behaviour, for a
+process that must shrink after a peak).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+
+# mallopt parameters from glibc's malloc.h
+M_TRIM_THRESHOLD = -1
+M_TOP_PAD = -2
+M_MMAP_THRESHOLD = -3
+M_ARENA_MAX = -8
+
+# mallopt takes a C int, so 2**31 - 1 is the largest threshold it can be given
+MMAP_THRESHOLD = 2**31 - 1  # tensors up to 2 GB come from the heap (none this project makes is larger)
+TRIM_THRESHOLD = 2**31 - 1  # give back the heap's free top only past 2 GB
+TOP_PAD = 2**30  # grow the heap a gigabyte at a time, not a page at a time
+
+
+def _mallopt(settings: tuple[tuple[int, int], ...]) -> bool:
+    """Apply (parameter, value) pairs; True when glibc took every one, False off glibc."""
+    name = ctypes.util.find_library("c")
+    if name is None:
+        return False
+    try:
+        mallopt = ctypes.CDLL(name).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return all([mallopt(param, value) == 1 for param, value in settings])
+
+
+def keep_freed_memory() -> bool:
+    """Set glibc's thresholds so freed memory is reused; True when they were set."""
+    if "MALLOC_MMAP_THRESHOLD_" in os.environ or os.environ.get("GRASPSEG_KEEP_FREED_MEMORY") == "0":
+        return False
+    return _mallopt(((M_MMAP_THRESHOLD, MMAP_THRESHOLD), (M_TRIM_THRESHOLD, TRIM_THRESHOLD), (M_TOP_PAD, TOP_PAD)))
+
+
+def limit_malloc_arenas(arenas: int) -> bool:
+    """Cap glibc's malloc arenas before any worker thread starts (the service does, at start).
+
+    Each request runs in a worker thread, and glibc gives threads arenas of their own that it
+    rarely returns to the system: under a soak the server's RSS kept climbing (second-half
+    growth 116 MB, 460 MB/min over 40 s at concurrency 8) and with two arenas it stayed flat
+    (0.1 MB, 43 MB/min), `python bench/soak.py`. ``arenas`` <= 0 keeps glibc's default.
+    Returns False where there is no glibc.
+    """
+    return arenas > 0 and _mallopt(((M_ARENA_MAX, arenas),))
