@@ -11,11 +11,11 @@ WORKDIR /srv/graspseg
 
 # Pass a CPU-only PyTorch wheel index as PIP_EXTRA_INDEX_URL to keep the multi-GB CUDA build out.
 ARG PIP_EXTRA_INDEX_URL
-COPY pyproject.toml README.md ./
+COPY pyproject.toml README.md constraints.txt ./
 COPY app ./app
 COPY model ./model
 COPY weights ./weights
-RUN pip install --no-cache-dir . \
+RUN pip install --no-cache-dir -c constraints.txt . \
     && useradd --create-home --uid 10001 graspseg
 
 USER 10001

@@ -7,10 +7,10 @@ PORT ?= 8000
 
 .PHONY: install run test lint smoke dataset preview train train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
 install: $(STAMP)
