@@ -1,12 +1,11 @@
 """glibc malloc settings, the one place the project calls ``mallopt``.
 
-Keeping freed tensor memory in the process instead of handing it back to the kernel:
-
-glibc serves any allocation over its mmap threshold (at most 32 MB) with a fresh ``mmap`` and
-returns it with ``munmap`` when freed. The network's edge tensors are larger than that (a batch
+Why freed tensor memory is kept in the process instead of handed back to the kernel: glibc
+serves any allocation over its mmap threshold (at most 32 MB) with a fresh ``mmap`` and returns
+it with ``munmap`` when freed. The network's edge tensors are larger than that (a batch
 of 8 clouds of 2,048 points with 20 neighbours and 64 channels is 84 MB), so every training step
 mapped, zero-filled and unmapped gigabytes: about 300,000 page faults a second, half the CPU time
-spent in the kernel, and one step at batch 8 took 10 s on two cores where it takes 2.8 s with the
+spent in the kernel, and one step at batch 8 took 9.7 s on two cores where it takes 3.2 s with the
 memory kept (``bench/allocator.py`` measures both). Raising the mmap and trim thresholds makes
 glibc reuse its heap; the cost is that the process keeps its peak footprint rather than
 shrinking after a large batch.
