@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import os
 
 # mallopt parameters from glibc's malloc.h
@@ -34,16 +35,25 @@ TRIM_THRESHOLD = 2**31 - 1  # give back the heap's free top only past 2 GB
 TOP_PAD = 2**30  # grow the heap a gigabyte at a time, not a page at a time
 
 
-def _mallopt(settings: tuple[tuple[int, int], ...]) -> bool:
-    """Apply (parameter, value) pairs; True when glibc took every one, False off glibc."""
+@functools.cache
+def _libc_mallopt() -> ctypes._CFuncPtr | None:
+    """glibc's ``mallopt``, looked up once (``find_library`` runs ``ldconfig``), None off glibc."""
     name = ctypes.util.find_library("c")
     if name is None:
-        return False
+        return None
     try:
         mallopt = ctypes.CDLL(name).mallopt
     except (OSError, AttributeError):
-        return False
+        return None
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return mallopt
+
+
+def _mallopt(settings: tuple[tuple[int, int], ...]) -> bool:
+    """Apply (parameter, value) pairs; True when glibc took every one, False off glibc."""
+    mallopt = _libc_mallopt()
+    if mallopt is None:
+        return False
     return all([mallopt(param, value) == 1 for param, value in settings])
 
 
