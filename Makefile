@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 PORT ?= 8000
 
-.PHONY: install run test lint smoke dataset preview train train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
+.PHONY: install run test lint smoke dataset preview train train-stage8 train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,10 +35,13 @@ dataset: install  ## the default synthetic data set under data/ (about 20 s)
 preview: install
 	$(BIN)/graspseg-preview --out docs/preview.png
 
-train: dataset  ## the shipped model: the eighth fine-tune, from weights/checkpoints/ (resumable: add ARGS=--resume)
+train: dataset  ## the shipped model: the tenth fine-tune, from weights/checkpoints/ (resumable: add ARGS=--resume)
+	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage10.toml $(ARGS)
+
+train-stage8: dataset  ## the eighth fine-tune, which `make train` starts from (save its best.pt's model to weights/checkpoints/ to use it)
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage8.toml $(ARGS)
 
-train-stage7: dataset  ## the seventh fine-tune, which `make train` starts from (save its best.pt's model to weights/checkpoints/ to use it)
+train-stage7: dataset  ## the seventh fine-tune, which `make train-stage8` starts from (save its best.pt's model to weights/checkpoints/ to use it)
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage7.toml $(ARGS)
 
 train-stage6: dataset  ## the sixth fine-tune, which `make train-stage7` starts from (save its best.pt's model to weights/checkpoints/ to use it)
@@ -62,8 +65,11 @@ train-stage1: dataset  ## the first fine-tune, which `make train-stage2` starts 
 train-base: dataset  ## the 8-epoch run the first fine-tune starts from; copy its last.pt to weights/checkpoints/ to use it
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
 
-export: dataset  ## needs the training split for the card's up-axis prior
-	$(BIN)/graspseg-export runs/partseg_dgcnn_mesh_finetune_stage8/best.pt --out weights/graspseg_dgcnn.pt
+SHIPPED_RUN := runs/partseg_dgcnn_mesh_finetune_stage10
+
+export: dataset  ## the mean of the tenth fine-tune's epochs 7 and 8, as shipped; needs the training split for the card's up-axis prior
+	$(BIN)/graspseg-average $(SHIPPED_RUN)/epochs/epoch_07.pt $(SHIPPED_RUN)/epochs/epoch_08.pt --out $(SHIPPED_RUN)/average_07-08.pt
+	$(BIN)/graspseg-export $(SHIPPED_RUN)/average_07-08.pt --out weights/graspseg_dgcnn.pt
 
 evaluate: install
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
