@@ -66,10 +66,11 @@ train-base: dataset  ## the 8-epoch run the first fine-tune starts from; copy it
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
 
 SHIPPED_RUN := runs/partseg_dgcnn_mesh_finetune_stage10
+SHIPPED_AVERAGE := $(SHIPPED_RUN)/average_07-08.pt
 
 export: dataset  ## the mean of the tenth fine-tune's epochs 7 and 8, as shipped; needs the training split for the card's up-axis prior
-	$(BIN)/graspseg-average $(SHIPPED_RUN)/epochs/epoch_07.pt $(SHIPPED_RUN)/epochs/epoch_08.pt --out $(SHIPPED_RUN)/average_07-08.pt
-	$(BIN)/graspseg-export $(SHIPPED_RUN)/average_07-08.pt --out weights/graspseg_dgcnn.pt
+	$(BIN)/graspseg-average $(SHIPPED_RUN)/epochs/epoch_07.pt $(SHIPPED_RUN)/epochs/epoch_08.pt --out $(SHIPPED_AVERAGE)
+	$(BIN)/graspseg-export $(SHIPPED_AVERAGE) --out weights/graspseg_dgcnn.pt
 
 evaluate: install
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
