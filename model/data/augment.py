@@ -73,9 +73,26 @@ def augment(points: np.ndarray, rng: np.random.Generator, config: dict) -> np.nd
         out = rotate(out, small_tilt(rng, config["tilt_deg"]))
     if config.get("scale_translate", True):
         out = translate_scale(out, rng, config.get("shift", 0.1), tuple(config.get("scale_range", (0.8, 1.2))))
-    if config.get("jitter", 0.0) > 0:
-        out = jitter(out, rng, config["jitter"])
+    sigma = jitter_sigma(config.get("jitter", 0.0), rng)
+    if sigma > 0:
+        out = jitter(out, rng, sigma)
     return out
+
+
+def jitter_sigma(setting: float | list[float], rng: np.random.Generator) -> float:
+    """The jitter for one visit: a fixed sigma, or one drawn uniformly from ``[low, high]``.
+
+    A fixed sigma puts the same noise on every cloud the network sees, so it never sees a clean
+    one, though the clean split is what it is judged on; a range shows it clean clouds and noisy
+    ones. A fixed sigma draws nothing from ``rng``, so configs written before the range replay
+    the same augmentations.
+    """
+    if isinstance(setting, (int, float)):
+        return float(setting)
+    low, high = (float(v) for v in setting)
+    if not 0.0 <= low <= high:
+        raise ValueError(f"jitter range {list(setting)} must be [low, high] with 0 <= low <= high")
+    return float(rng.uniform(low, high))
 
 
 def density_weights(points: np.ndarray, rng: np.random.Generator, floor: float = 0.08) -> np.ndarray:

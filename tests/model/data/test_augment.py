@@ -54,3 +54,19 @@ def test_augment_draws_nothing_for_mirror_unless_asked():
     a = augment.augment(pts, np.random.default_rng(3), config)
     b = augment.augment(pts, np.random.default_rng(3), {**config, "mirror": False})
     assert np.array_equal(a, b)
+
+
+def test_jitter_range_draws_a_sigma_per_visit(rng):
+    sigmas = [augment.jitter_sigma([0.0, 0.01], rng) for _ in range(500)]
+    assert 0.0 <= min(sigmas) < 0.001 and 0.009 < max(sigmas) <= 0.01
+    assert augment.jitter_sigma(0.01, rng) == 0.01
+    pts = np.zeros((2000, 3), dtype=np.float32)
+    spreads = [augment.augment(pts, rng, {"scale_translate": False, "jitter": [0.0, 0.01]}).std() for _ in range(50)]
+    assert min(spreads) < 0.003 and max(spreads) > 0.007
+
+
+def test_jitter_range_refuses_a_backwards_range(rng):
+    import pytest
+
+    with pytest.raises(ValueError, match="low <= high"):
+        augment.jitter_sigma([0.01, 0.0], rng)
