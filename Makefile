@@ -35,10 +35,13 @@ dataset: install  ## the default synthetic data set under data/ (about 20 s)
 preview: install
 	$(BIN)/graspseg-preview --out docs/preview.png
 
-train: dataset  ## the shipped model: the tenth fine-tune, from weights/checkpoints/ (resumable: add ARGS=--resume)
+train: dataset  ## the shipped model: the eleventh fine-tune, from weights/checkpoints/ (resumable: add ARGS=--resume)
+	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage11.toml $(ARGS)
+
+train-stage10: dataset  ## the tenth fine-tune; `make train` starts from the mean of its epochs 7 and 8 (graspseg-average runs/partseg_dgcnn_mesh_finetune_stage10/epochs/epoch_0{7,8}.pt --out weights/checkpoints/partseg_dgcnn_mesh_finetune_stage10.average_07-08.pt)
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage10.toml $(ARGS)
 
-train-stage8: dataset  ## the eighth fine-tune, which `make train` starts from (save its best.pt's model to weights/checkpoints/ to use it)
+train-stage8: dataset  ## the eighth fine-tune, which `make train-stage10` starts from (save its best.pt's model to weights/checkpoints/ to use it)
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage8.toml $(ARGS)
 
 train-stage7: dataset  ## the seventh fine-tune, which `make train-stage8` starts from (save its best.pt's model to weights/checkpoints/ to use it)
@@ -65,12 +68,13 @@ train-stage1: dataset  ## the first fine-tune, which `make train-stage2` starts 
 train-base: dataset  ## the 8-epoch run the first fine-tune starts from; copy its last.pt to weights/checkpoints/ to use it
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
 
-SHIPPED_RUN := runs/partseg_dgcnn_mesh_finetune_stage10
-SHIPPED_AVERAGE := $(SHIPPED_RUN)/average_07-08.pt
+SHIPPED_RUN := runs/partseg_dgcnn_mesh_finetune_stage11
+SHIPPED_EPOCH := $(SHIPPED_RUN)/epochs/epoch_06.pt
+SHIPPED_CHECKPOINT := weights/checkpoints/partseg_dgcnn_mesh_finetune_stage11.best.pt
 
-export: dataset  ## the mean of the tenth fine-tune's epochs 7 and 8, as shipped; needs the training split for the card's up-axis prior
-	$(BIN)/graspseg-average $(SHIPPED_RUN)/epochs/epoch_07.pt $(SHIPPED_RUN)/epochs/epoch_08.pt --out $(SHIPPED_AVERAGE)
-	$(BIN)/graspseg-export $(SHIPPED_AVERAGE) --out weights/graspseg_dgcnn.pt
+export: dataset  ## the eleventh fine-tune's best epoch (6), as shipped, copied from a fresh `make train` when there is one; needs the training split for the card's up-axis prior
+	if [ -f $(SHIPPED_EPOCH) ]; then cp $(SHIPPED_EPOCH) $(SHIPPED_CHECKPOINT); else echo "no $(SHIPPED_EPOCH): exporting the committed $(SHIPPED_CHECKPOINT)"; fi
+	$(BIN)/graspseg-export $(SHIPPED_CHECKPOINT) --out weights/graspseg_dgcnn.pt
 
 evaluate: install
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
