@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 PORT ?= 8000
 
-.PHONY: install run test lint smoke dataset preview train train-stage8 train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
+.PHONY: install run test lint smoke dataset preview train train-stage10 train-stage8 train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from model.data import augment
 from model.data.generate import sample_shape
@@ -66,7 +67,5 @@ def test_jitter_range_draws_a_sigma_per_visit(rng):
 
 
 def test_jitter_range_refuses_a_backwards_range(rng):
-    import pytest
-
     with pytest.raises(ValueError, match="low <= high"):
         augment.jitter_sigma([0.01, 0.0], rng)
