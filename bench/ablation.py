@@ -19,7 +19,8 @@ import torch
 from model.classes import class_names
 from model.evaluation.evaluate import evaluate_sets
 from model.network.dgcnn import DGCNNPartSeg
-from model.training.train import load_config, train
+from model.training.config import load_config
+from model.training.train import train
 
 CONFIGS = (
     ("enhanced: mesh neighbours, weighted loss", "configs/partseg_dgcnn_mesh_weighted.toml"),

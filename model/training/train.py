@@ -13,7 +13,6 @@ import csv
 import json
 import math
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,18 +26,12 @@ from model.evaluation.predict import predict_graspable, score
 from model.metrics import SegmentationScores
 from model.network.build import build_network
 from model.network.dgcnn import class_part_scores
+from model.training.config import ConfigError, check_config, load_config
 from model.training.data import batches, cached_resampled, cached_subsets, epoch_order, take_subsets
 from model.training.loss import class_loss_weights, weighted_part_loss
 
 # What an epoch snapshot keeps: enough to export, average or fine-tune from, not to resume.
 SNAPSHOT_KEYS = ("model", "epoch", "best", "elapsed", "config", "loss_weights")
-
-
-def load_config(path: Path) -> dict:
-    with open(path, "rb") as f:
-        config = tomllib.load(f)
-    config["config_file"] = str(path)
-    return config
 
 
 def lr_at(config: dict, epoch: float, total: int) -> float:
@@ -132,6 +125,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
     Each epoch's weights are also kept, without optimiser state, as ``epochs/epoch_NN.pt``, so that
     the last epochs of a low-rate run can be averaged afterwards (``graspseg-average``).
     """
+    check_config(config, config.get("config_file", "the config"))  # callers may edit a loaded config
     torch.set_num_threads(int(config.get("threads", 2)))
     torch.manual_seed(config["seed"])
     run = out_root / config["name"]
@@ -242,7 +236,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--max-steps", type=int, default=None, help="cap steps per epoch (smoke runs)")
     args = parser.parse_args(argv)
-    run = train(load_config(args.config), args.out, args.data, args.resume, args.max_steps)
+    try:
+        config = load_config(args.config)
+    except ConfigError as error:
+        raise SystemExit(str(error)) from None
+    run = train(config, args.out, args.data, args.resume, args.max_steps)
     print(f"run folder: {run}")
 
 

@@ -8,7 +8,8 @@ from model.export import main as export_main
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
 from model.training.average import AverageError, average_snapshots, average_weights, main
-from model.training.train import load_config, train
+from model.training.config import load_config
+from model.training.train import train
 from tests.model.training.test_train import TINY
 
 

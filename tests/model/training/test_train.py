@@ -6,9 +6,10 @@ import torch
 
 from model.data.dataset import build_dataset, load_split
 from model.network.dgcnn import DGCNNPartSeg, class_part_scores
+from model.training.config import load_config
 from model.training.data import batches, cached_resampled, cached_subsets, epoch_order
 from model.training.loss import class_loss_weights, weighted_part_loss
-from model.training.train import append_log, load_config, train
+from model.training.train import append_log, train
 
 TINY = """
 name = "tiny"
