@@ -45,6 +45,17 @@ class Method:
     paper_gmiou: float | None = None
 
 
+def shipped_epochs(training: dict) -> str:
+    """Which epochs the weights are: an averaged checkpoint is not any one epoch, and calling it
+    the best epoch would misstate what was selected on validation."""
+    averaged = training.get("averaged_epochs")
+    if not averaged:
+        return f"best at epoch {training.get('epochs', '?')}"
+    if list(averaged) == list(range(averaged[0], averaged[-1] + 1)):
+        return f"mean of epochs {averaged[0]}–{averaged[-1]}"
+    return f"mean of epochs {', '.join(map(str, averaged))}"
+
+
 def load_methods(path: Path) -> tuple[list[Method], str]:
     """The methods of a report config and the key of the control (the method the paper tests)."""
     with open(path, "rb") as f:
@@ -209,7 +220,7 @@ def run_report(
         tr = card.get("training", {})
         loss = "weighted CE (paper)" if card.get("loss", {}).get("weighted") else "plain CE"
         scheduled = sum(p["epochs"] for p in tr.get("config", {}).get("phases", [])) or "?"
-        budget = f"best at epoch {tr.get('epochs', '?')} of {scheduled}, {tr.get('wall_time_s', '?')} s" if tr else "?"
+        budget = f"{shipped_epochs(tr)} of {scheduled}, {tr.get('wall_time_s', '?')} s" if tr else "?"
         lines.append(
             f"| {m.label} | `{m.weights}` | `{card['sha256'][:16]}…` | {card.get('architecture', 'dgcnn')} "
             f"| {card['neighbourhood']['method']} | {loss} | {budget} | {evaluated(seconds[m.key], reused[m.key], len(sets))} |"

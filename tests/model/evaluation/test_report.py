@@ -6,7 +6,7 @@ import torch
 
 from model.data.dataset import build_dataset
 from model.data.realdata import FILES
-from model.evaluation.report import load_methods, run_report
+from model.evaluation.report import load_methods, run_report, shipped_epochs
 from model.export import export
 from model.network.pointnet import PointNetPartSeg
 from model.network.pointnet2 import PointNet2PartSeg
@@ -91,3 +91,9 @@ def test_unknown_control_is_refused(tmp_path):
     path.write_text('control = "nope"\n[[methods]]\nkey = "a"\nlabel = "A"\nweights = "a.pt"\n')
     with pytest.raises(ValueError, match="nope"):
         load_methods(path)
+
+
+def test_an_averaged_checkpoint_is_not_reported_as_one_best_epoch():
+    assert shipped_epochs({"epochs": 6}) == "best at epoch 6"
+    assert shipped_epochs({"epochs": 7, "averaged_epochs": [3, 4, 5, 6, 7]}) == "mean of epochs 3–7"
+    assert shipped_epochs({"epochs": 7, "averaged_epochs": [1, 3, 4]}) == "mean of epochs 1, 3, 4"
