@@ -3,28 +3,10 @@ from pathlib import Path
 import pytest
 
 from model.training.config import ConfigError, check_config, load_config
+from tests.model.training.test_train import TINY
 
 REPO = Path(__file__).resolve().parents[3]
 TRAINING_CONFIGS = sorted((REPO / "configs").glob("partseg_*.toml"))
-
-GOOD = """
-name = "tiny"
-seed = 0
-dataset_seed = 0
-k = 20
-neighbourhood = "mesh"
-weighted_loss = true
-lr = 0.001
-min_lr = 0.0001
-[[phases]]
-points = 128
-subsets = 1
-epochs = 2
-batch = 4
-[augmentation]
-rotation = "up"
-jitter = [0.0, 0.01]
-"""
 
 
 def write(tmp_path: Path, text: str) -> Path:
@@ -41,28 +23,28 @@ def test_every_committed_training_config_passes(path, monkeypatch):
 
 
 def test_a_good_config_loads(tmp_path):
-    assert load_config(write(tmp_path, GOOD))["name"] == "tiny"
+    assert load_config(write(tmp_path, TINY))["name"] == "tiny"
 
 
 @pytest.mark.parametrize(
     ("edit", "expected"),
     [
-        (("jitter = [0.0, 0.01]", "jitter = [0.01, 0.0]"), "augmentation.jitter = [0.01, 0.0] must be"),
-        (("jitter = [0.0, 0.01]", "jiter = 0.01"), "augmentation.jiter is not a setting"),
-        (('rotation = "up"', 'rotation = "z"'), "augmentation.rotation = 'z' must be one of ['up', 'so3']"),
+        (("jitter = 0.01", "jitter = [0.01, 0.0]"), "augmentation.jitter = [0.01, 0.0] must be"),
+        (("jitter = 0.01", "jiter = 0.01"), "augmentation.jiter is not a setting"),
+        (('rotation = "so3"', 'rotation = "z"'), "augmentation.rotation = 'z' must be one of ['up', 'so3']"),
         (('neighbourhood = "mesh"', 'neighbourhood = "ball"'), "neighbourhood = 'ball' must be one of ['knn', 'mesh']"),
-        (("lr = 0.001", 'lr = 0.001\noptimizer = "sgd"'), "optimizer = 'sgd' must be one of ['adam']"),
+        (('optimizer = "adam"', 'optimizer = "sgd"'), "optimizer = 'sgd' must be one of ['adam']"),
         (("min_lr = 0.0001", "min_lr = 0.01"), "min_lr = 0.01 must not exceed lr = 0.001"),
         (("batch = 4", "batch = 0"), "phases[0].batch = 0 must be a whole number >= 1"),
         (("k = 20", 'k = 20\ninit_from = "nowhere/missing.pt"'), "init_from = 'nowhere/missing.pt' must be the path of a checkpoint"),
-        (("jitter = [0.0, 0.01]", "jitter = [0.0, 0.01]\n[class_repeat]\nteapot = 2"), "class_repeat = {'teapot': 2} must be a table"),
+        (("jitter = 0.01", "jitter = 0.01\n[class_repeat]\nteapot = 2"), "class_repeat = {'teapot': 2} must be a table"),
         (("seed = 0\n", ""), "seed is missing"),
     ],
 )
 def test_a_mistake_is_refused_at_load_naming_the_file_and_field(tmp_path, edit, expected):
     old, new = edit
-    assert old in GOOD
-    path = write(tmp_path, GOOD.replace(old, new, 1))
+    assert old in TINY
+    path = write(tmp_path, TINY.replace(old, new, 1))
     with pytest.raises(ConfigError) as error:
         load_config(path)
     assert str(path) in str(error.value)
