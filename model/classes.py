@@ -6,6 +6,7 @@ names and colours from here so that they can never drift apart.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 NUM_CLASSES = 6
@@ -54,7 +55,9 @@ def resolve_class(value: int | str) -> ObjectClass:
             return CLASSES[value]
         raise UnknownClassError(f"class id {value} is out of range; use 0..{NUM_CLASSES - 1} or one of {class_names()}")
     text = str(value).strip().lower()
-    if text.lstrip("-").isdigit() and len(text) < 12:
+    # ASCII digits only: str.isdigit() also accepts '¹' or '٣', which int() refuses or reads
+    # as a class the client did not type.
+    if re.fullmatch(r"-?[0-9]{1,11}", text):
         return resolve_class(int(text))
     if text in _BY_NAME:
         return _BY_NAME[text]

@@ -14,7 +14,7 @@ def test_resolve(value, expected):
     assert resolve_class(value).name == expected
 
 
-@pytest.mark.parametrize("value", [-1, 6, 10**9, "1e9", "../../etc", "", "cup", True])
+@pytest.mark.parametrize("value", [-1, 6, 10**9, "1e9", "../../etc", "", "cup", True, "¹", "٣", "²4"])
 def test_resolve_rejects(value):
     with pytest.raises(UnknownClassError):
         resolve_class(value)
