@@ -10,6 +10,8 @@ import numpy as np
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
+ROTATIONS = ("up", "so3")  # the modes random_rotation draws; a training config names one
+
 
 def jitter(points: np.ndarray, rng: np.random.Generator, sigma: float = 0.01, clip: float = 0.05) -> np.ndarray:
     """Gaussian noise per coordinate, clipped so a rare draw cannot tear the shape apart."""
@@ -25,7 +27,7 @@ def random_rotation(rng: np.random.Generator, mode: str = "so3") -> np.ndarray:
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     if mode == "so3":
         return Rotation.random(random_state=rng).as_matrix()
-    raise ValueError(f"unknown rotation mode {mode!r}; use 'up' or 'so3'")
+    raise ValueError(f"unknown rotation mode {mode!r}; use one of {list(ROTATIONS)}")
 
 
 def small_tilt(rng: np.random.Generator, max_deg: float) -> np.ndarray:

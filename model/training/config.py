@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from model.classes import class_names
+from model.data.augment import ROTATIONS
 from model.data.dataset import VARIANTS
 from model.geometry.neighbourhood import METHODS
 from model.network.build import ARCHITECTURES
@@ -27,7 +28,7 @@ class ConfigError(ValueError):
 Check = Callable[[Any], str | None]  # None when the value is fine, else what it must be
 
 
-def _number(low: float = float("-inf"), *, above: bool = False) -> Check:
+def _number(low: float, *, above: bool = False) -> Check:
     def check(value: Any) -> str | None:
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         if ok and (value > low if above else value >= low):
@@ -119,7 +120,7 @@ PHASE: dict[str, tuple[bool, Check]] = {
 }
 AUGMENTATION: dict[str, tuple[bool, Check]] = {
     "mirror": (False, _of_type(bool, "true or false")),
-    "rotation": (False, _one_of("up", "so3")),
+    "rotation": (False, _one_of(*ROTATIONS)),
     "tilt_deg": (False, _number(0.0)),
     "scale_translate": (False, _of_type(bool, "true or false")),
     "scale_range": (False, _range(0.0, above=True)),
