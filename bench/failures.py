@@ -3,7 +3,8 @@
     python bench/failures.py [--weights weights/graspseg_dgcnn.pt] [--data data] [--split val]
                              [--classes eyeglasses mug]
 
-Prints, for one split: each class's mIoU; the eyeglasses split by how far their temples are
+Prints, for one split: the gmIoU and each class's mIoU (train against val tells over-fitting from
+what no amount of fitting mends); the eyeglasses split by how far their temples are
 folded (the generator's ``fold_deg``, stored with each shape), with their IoUs; and for
 mugs the share of wrongly labelled points that lie within ``NEAR`` (in the unit sphere the
 network sees) of the other part, i.e. at the boundary between handle and body rather than in the
@@ -56,7 +57,7 @@ def main(argv: list[str] | None = None) -> None:
     points, labels, _, probs = split_probabilities(network, k, method, split, args.split, args.data / "cache", int(card["points"]))
     scores = score(probs, labels, split.class_ids)
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
-    print("class mIoU: " + ", ".join(f"{name} {value:.2f}" for name, value in scores.per_class.items()))
+    print(f"gmIoU {scores.gmiou:.2f}; class mIoU: " + ", ".join(f"{name} {value:.2f}" for name, value in scores.per_class.items()))
     iou = 100.0 * scores.per_object
 
     eyeglasses = np.flatnonzero(split.class_ids == resolve_class("eyeglasses").id)

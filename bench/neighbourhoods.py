@@ -150,7 +150,7 @@ def main(argv: list[str] | None = None) -> None:
 
             from model.data.generate import build_parts, combine
 
-            mesh, _ = combine(build_parts(cls.id, seed)[0])
+            mesh = combine(build_parts(cls.id, seed)[0]).mesh
             truth = (trimesh.sample.sample_surface(mesh, DENSE, seed=seed + 5)[0] - centre) / scale
             graph = surface_graph(np.vstack([truth, pts]))
             nbrs = []

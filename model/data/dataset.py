@@ -168,9 +168,9 @@ def perturb_shape(
 def dense_sample(class_id: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
 
-    mesh, face_labels = combine(build_parts(class_id, seed)[0])
-    pts, faces = trimesh.sample.sample_surface(mesh, DENSE_SAMPLES, seed=seed + 1)
-    return pts, face_labels[faces]
+    surface = combine(build_parts(class_id, seed)[0])
+    pts, faces = trimesh.sample.sample_surface(surface.mesh, DENSE_SAMPLES, seed=seed + 1)
+    return pts, surface.face_labels[faces]
 
 
 def build_dataset(out_dir: Path, seed: int = 0, per_class: int = 200, variants: bool = True) -> dict:
@@ -178,6 +178,7 @@ def build_dataset(out_dir: Path, seed: int = 0, per_class: int = 200, variants: 
     started = time.perf_counter()
     assignment = split_assignment(seed, per_class)
     summary: dict = {"seed": seed, "per_class": per_class, "splits": {}}
+    joins: list[tuple[int, float, bool]] = []  # per shape: class, hidden area share, joined
     for split_name in SPLITS:
         pairs = assignment[split_name]
         seeds = [shape_seed(seed, c, i) for c, i in pairs]
@@ -185,10 +186,16 @@ def build_dataset(out_dir: Path, seed: int = 0, per_class: int = 200, variants: 
         split = _pack(shapes, seeds)
         save_split(split, out_dir / f"{split_name}.npz")
         summary["splits"][split_name] = len(split)
+        joins += [(shape.class_id, shape.hidden_share, shape.joined) for shape in shapes]
         if split_name == "test" and variants:
             for name in tqdm(VARIANTS, desc="test variants", unit="variant"):
                 save_split(make_variant(name, split), out_dir / f"test_{name}.npz")
     summary["seconds"] = round(time.perf_counter() - started, 1)
+    # what joining the parts left out (model.data.generate.combine), for the README's data table
+    summary["hidden_area_share"] = {
+        c.name: round(float(np.mean([hidden for cls, hidden, _ in joins if cls == c.id])), 4) for c in CLASSES
+    }
+    summary["parts_not_joined"] = sum(not joined for _, _, joined in joins)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 

@@ -39,7 +39,9 @@ def test_knife_in_an_unknown_pose_is_turned_upright_and_segmented(shipped, knife
     turn = Rotation.random(random_state=seed).as_matrix()
     seg = shipped.segment((points @ turn.T).astype(np.float32), 3, orientation="any")
     assert object_iou(seg.labels, truth).mean > 0.85
-    assert np.dot(seg.up, turn @ [0, 0, 1]) > np.cos(np.radians(10))
+    # the generator's knives are mirror images of themselves across the blade's plane (every part is
+    # extruded about z = 0), so up and down are the same knife: the axis must be found, not its sign
+    assert abs(np.dot(seg.up, turn @ [0, 0, 1])) > np.cos(np.radians(10))
 
 
 def test_unknown_orientation_value_is_refused(shipped, mug):

@@ -21,7 +21,7 @@ def test_both_parts_and_normalised(class_id):
 def test_points_lie_on_the_generating_surface(class_id):
     seed = 3
     shape = sample_shape(class_id, seed)
-    mesh, _ = combine(build_parts(class_id, seed)[0])
+    mesh = combine(build_parts(class_id, seed)[0]).mesh
     metres = shape.points.astype(np.float64) * shape.scale + shape.centre
     _, distance, _ = trimesh.proximity.closest_point_naive(mesh, metres[:200])
     assert distance.max() < 1e-6 * 1000 * shape.scale  # under a micrometre per metre of size
@@ -33,7 +33,7 @@ def test_parameters_vary_and_are_metric(class_id):
     assert len(params[0]) >= 6
     varying = [k for k in params[0] if len({str(p[k]) for p in params}) > 1]
     assert len(varying) >= 6
-    extents = [combine(build_parts(class_id, s)[0])[0].extents.max() for s in range(5)]
+    extents = [combine(build_parts(class_id, s)[0]).mesh.extents.max() for s in range(5)]
     assert all(0.04 < e < 0.4 for e in extents)  # household objects, in metres
 
 
@@ -58,3 +58,53 @@ def test_folded_temples_rest_behind_the_front_without_touching_it():
         far = temples.vertices[np.abs(temples.vertices[:, 0]) < 0.5 * params["bridge_width"] + params["lens_width"]]
         gap = cKDTree(front_points).query(far)[0].min()
         assert gap > 0.001, (seed, gap)  # metres: a folded temple must not pass through rim or lens
+
+
+def _outside_every_part(parts, shape) -> np.ndarray:
+    """Per point: whether a 5 µm step along its normal lands outside every part that is a solid
+    on its own (a point on a face hidden inside another part steps into that part)."""
+    import manifold3d
+
+    metres = shape.points.astype(np.float64) * shape.scale + shape.centre + 5e-6 * shape.normals
+    outside = np.ones(len(metres), dtype=bool)
+    for part in parts:
+        try:
+            solid = manifold3d.Manifold(
+                manifold3d.Mesh(vert_properties=part.mesh.vertices.astype(np.float32), tri_verts=part.mesh.faces.astype(np.uint32))
+            )
+        except manifold3d.ManifoldError:  # an open part (a bottle's body or cap): nothing to be inside
+            continue
+        outside &= np.asarray(solid.winding_number(metres)) == 0
+    return outside
+
+
+@pytest.mark.parametrize("class_id", [c.id for c in CLASSES if c.name != "bottle"])  # a bottle's parts are open
+def test_no_point_lies_on_a_face_hidden_inside_another_part(class_id):
+    for seed in range(3):
+        parts, _ = build_parts(class_id, seed)
+        shape = sample_shape(class_id, seed)
+        assert shape.joined and 0.0 < shape.hidden_share < 0.5, (CLASSES[class_id].name, seed, shape.hidden_share)
+        outside = _outside_every_part(parts, shape)
+        assert outside.mean() > 0.999, (CLASSES[class_id].name, seed, int((~outside).sum()))
+
+
+def test_the_hidden_face_check_finds_the_faces_a_concatenation_samples():
+    """The check above has teeth: sampling the parts as they are puts mug-handle points inside
+    the wall and scissor-blade points inside the rings."""
+    from model.data.generate import _concatenate
+
+    for name in ("mug", "scissors"):
+        class_id = next(c.id for c in CLASSES if c.name == name)
+        parts, _ = build_parts(class_id, 0)
+        mesh, labels = _concatenate(parts)
+        points, faces = trimesh.sample.sample_surface(mesh, 2048, seed=0)
+        shape = sample_shape(class_id, 0)
+        shape.points = ((points - shape.centre) / shape.scale).astype(np.float32)
+        shape.normals = mesh.face_normals[faces].astype(np.float32)
+        assert (~_outside_every_part(parts, shape)).sum() > 20, name
+
+
+def test_every_class_is_joined_into_one_outer_surface():
+    for class_id in range(len(CLASSES)):
+        for seed in range(10):
+            assert combine(build_parts(class_id, seed)[0]).joined, (CLASSES[class_id].name, seed)
