@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 PORT ?= 8000
 
-.PHONY: install run test lint smoke dataset preview train train-stage11 train-stage10 train-stage8 train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
+.PHONY: install run test lint smoke dataset preview train train-stage12 train-stage11 train-stage10 train-stage8 train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -29,16 +29,19 @@ lint: install
 smoke: install  ## start a real server and exercise it with curl
 	bash scripts/smoke.sh
 
-dataset: install  ## the default synthetic data set under data/ (about 20 s)
+dataset: install  ## the default synthetic data set under data/ (about 35 s)
 	$(BIN)/graspseg-dataset --out data
 
 preview: install
 	$(BIN)/graspseg-preview --out docs/preview.png
 
-train: dataset  ## the shipped model: the twelfth fine-tune, from weights/checkpoints/ (resumable: add ARGS=--resume)
+train: dataset  ## the shipped model: the thirteenth fine-tune, the first on the outer-surface data, from weights/checkpoints/ (resumable: add ARGS=--resume)
+	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage13.toml $(ARGS)
+
+train-stage12: dataset  ## the twelfth fine-tune (on the data set before the parts were joined); the mean of its epochs 3-7 is weights/checkpoints/partseg_dgcnn_mesh_finetune_stage12.average_03-07.pt, which `make train` starts from
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage12.toml $(ARGS)
 
-train-stage11: dataset  ## the eleventh fine-tune; its best epoch (6) is weights/checkpoints/partseg_dgcnn_mesh_finetune_stage11.best.pt, which `make train` starts from
+train-stage11: dataset  ## the eleventh fine-tune; its best epoch (6) is weights/checkpoints/partseg_dgcnn_mesh_finetune_stage11.best.pt, which `make train-stage12` starts from
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage11.toml $(ARGS)
 
 train-stage10: dataset  ## the tenth fine-tune; `make train` starts from the mean of its epochs 7 and 8 (graspseg-average runs/partseg_dgcnn_mesh_finetune_stage10/epochs/epoch_0{7,8}.pt --out weights/checkpoints/partseg_dgcnn_mesh_finetune_stage10.average_07-08.pt)
@@ -71,12 +74,11 @@ train-stage1: dataset  ## the first fine-tune, which `make train-stage2` starts 
 train-base: dataset  ## the 8-epoch run the first fine-tune starts from; copy its last.pt to weights/checkpoints/ to use it
 	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
 
-SHIPPED_RUN := runs/partseg_dgcnn_mesh_finetune_stage12
-SHIPPED_EPOCHS := $(foreach e,03 04 05 06 07,$(SHIPPED_RUN)/epochs/epoch_$(e).pt)
-SHIPPED_CHECKPOINT := weights/checkpoints/partseg_dgcnn_mesh_finetune_stage12.average_03-07.pt
+SHIPPED_RUN := runs/partseg_dgcnn_mesh_finetune_stage13
+SHIPPED_CHECKPOINT := weights/checkpoints/partseg_dgcnn_mesh_finetune_stage13.best.pt
 
-export: dataset  ## the twelfth fine-tune's mean of epochs 3-7, as shipped, averaged again from a fresh `make train` when there is one; needs the training split for the card's up-axis prior
-	if [ -f $(SHIPPED_RUN)/epochs/epoch_07.pt ]; then $(BIN)/graspseg-average $(SHIPPED_EPOCHS) --out $(SHIPPED_CHECKPOINT); else echo "no $(SHIPPED_RUN)/epochs: exporting the committed $(SHIPPED_CHECKPOINT)"; fi
+export: dataset  ## the thirteenth fine-tune's best epoch (5), as shipped, taken from a fresh `make train` when there is one; needs the training split for the card's up-axis prior
+	if [ -f $(SHIPPED_RUN)/epochs/epoch_05.pt ]; then cp $(SHIPPED_RUN)/epochs/epoch_05.pt $(SHIPPED_CHECKPOINT); else echo "no $(SHIPPED_RUN)/epochs: exporting the committed $(SHIPPED_CHECKPOINT)"; fi
 	$(BIN)/graspseg-export $(SHIPPED_CHECKPOINT) --out weights/graspseg_dgcnn.pt
 
 evaluate: install
