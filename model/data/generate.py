@@ -50,9 +50,10 @@ def combine(parts: list[Part]) -> Surface:
     area covers all parts at once and only where a sensor could see.
 
     The parts are built to overlap (a mug handle's ends sit inside the wall, a scissor blade
-    inside the ring's shank, headphone cups over the yokes): concatenated as they are, 10-27 %
-    of some classes' area lies inside another part, and points sampled there carry a label that
-    no geometry can tell, a few millimetres from points of the other part. So the parts are
+    inside the ring's shank, headphone cups over the yokes, temples in the end pieces):
+    concatenated as they are, 9-25 % of the area of eyeglasses, headphones and scissors (and a
+    tenth of a mug handle's) lies inside another part, and points sampled there carry a label
+    that no geometry can tell, a few millimetres from points of the other part. So the parts are
     joined by a boolean union (manifold3d, which keeps each triangle's source through
     ``face_id``); a set of parts it cannot join falls back to the plain concatenation.
     """
