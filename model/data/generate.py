@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import trimesh
@@ -11,6 +11,9 @@ import trimesh
 from model.data.objects import BUILDERS
 from model.data.primitives import Part
 from model.geometry.normalize import normalize_points
+
+if TYPE_CHECKING:
+    import manifold3d
 
 POINTS_PER_SHAPE = 2048
 
@@ -26,8 +29,8 @@ class Shape:
     centre: np.ndarray  # (3,) metres
     scale: float  # metres per unit
     params: dict
-    hidden_share: float = 0.0  # share of the parts' area hidden inside another part, left out
-    joined: bool = True  # False: the parts could not be joined and hidden faces were sampled too
+    hidden_share: float  # share of the parts' area hidden inside another part, left out
+    joined: bool  # False: the parts could not be joined and hidden faces were sampled too
 
 
 def build_parts(class_id: int, seed: int) -> tuple[list[Part], dict]:
@@ -69,6 +72,23 @@ def _concatenate(parts: list[Part]) -> tuple[trimesh.Trimesh, np.ndarray]:
     return mesh, face_labels
 
 
+def _solid(mesh: trimesh.Trimesh, face_labels: np.ndarray) -> manifold3d.Manifold | None:
+    """The mesh as a manifold3d solid whose triangles carry their labels, or None when it is not
+    a closed, oriented surface."""
+    import manifold3d
+
+    try:
+        return manifold3d.Manifold(
+            manifold3d.Mesh(
+                vert_properties=np.asarray(mesh.vertices, dtype=np.float32),
+                tri_verts=np.asarray(mesh.faces, dtype=np.uint32),
+                face_id=np.asarray(face_labels).astype(np.uint32),
+            )
+        )
+    except manifold3d.ManifoldError:
+        return None
+
+
 def _union(parts: list[Part]) -> tuple[trimesh.Trimesh, np.ndarray] | None:
     """The boolean union of the parts, or None when they do not make closed solids.
 
@@ -79,21 +99,9 @@ def _union(parts: list[Part]) -> tuple[trimesh.Trimesh, np.ndarray] | None:
     """
     import manifold3d
 
-    def solid(mesh: trimesh.Trimesh, labels: np.ndarray) -> manifold3d.Manifold | None:
-        try:
-            return manifold3d.Manifold(
-                manifold3d.Mesh(
-                    vert_properties=np.asarray(mesh.vertices, dtype=np.float32),
-                    tri_verts=np.asarray(mesh.faces, dtype=np.uint32),
-                    face_id=labels.astype(np.uint32),
-                )
-            )
-        except manifold3d.ManifoldError:  # not a closed, oriented surface
-            return None
-
     solids, open_parts = [], []
     for part in parts:
-        one = solid(part.mesh, np.full(len(part.mesh.faces), part.graspable))
+        one = _solid(part.mesh, np.full(len(part.mesh.faces), part.graspable))
         if one is None:
             open_parts.append(part)
         else:
@@ -104,7 +112,7 @@ def _union(parts: list[Part]) -> tuple[trimesh.Trimesh, np.ndarray] | None:
         mesh.merge_vertices()
         for faces in trimesh.graph.connected_components(mesh.face_adjacency, nodes=np.arange(len(mesh.faces))):
             faces = np.sort(np.asarray(faces))
-            one = solid(mesh.submesh([faces], append=True), labels[faces])
+            one = _solid(mesh.submesh([faces], append=True), labels[faces])
             if one is None:
                 return None
             solids.append(one)

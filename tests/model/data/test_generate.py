@@ -63,16 +63,13 @@ def test_folded_temples_rest_behind_the_front_without_touching_it():
 def _outside_every_part(parts, shape) -> np.ndarray:
     """Per point: whether a 5 µm step along its normal lands outside every part that is a solid
     on its own (a point on a face hidden inside another part steps into that part)."""
-    import manifold3d
+    from model.data.generate import _solid
 
     metres = shape.points.astype(np.float64) * shape.scale + shape.centre + 5e-6 * shape.normals
     outside = np.ones(len(metres), dtype=bool)
     for part in parts:
-        try:
-            solid = manifold3d.Manifold(
-                manifold3d.Mesh(vert_properties=part.mesh.vertices.astype(np.float32), tri_verts=part.mesh.faces.astype(np.uint32))
-            )
-        except manifold3d.ManifoldError:  # an open part (a bottle's body or cap): nothing to be inside
+        solid = _solid(part.mesh, np.zeros(len(part.mesh.faces)))
+        if solid is None:  # an open part (a bottle's body or cap): nothing to be inside
             continue
         outside &= np.asarray(solid.winding_number(metres)) == 0
     return outside
