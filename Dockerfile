@@ -14,7 +14,7 @@ ARG PIP_EXTRA_INDEX_URL
 COPY pyproject.toml README.md constraints.txt ./
 COPY app ./app
 COPY model ./model
-COPY weights ./weights
+COPY weights/graspseg_dgcnn.pt weights/graspseg_dgcnn.json ./weights/
 RUN pip install --no-cache-dir -c constraints.txt . \
     && useradd --create-home --uid 10001 graspseg
 

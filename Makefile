@@ -4,13 +4,15 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 PORT ?= 8000
+# the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
+RUN ?= runs/graspseg_dgcnn_finetune
 
-.PHONY: install run test lint smoke dataset preview train train-stage12 train-stage11 train-stage10 train-stage8 train-stage7 train-stage6 train-stage5 train-stage4 train-stage3 train-stage2 train-stage1 train-base export evaluate baselines export-baselines report bench openapi examples neighbourhoods clean
+.PHONY: install run test test-quick lint smoke dataset preview train finetune export evaluate protocols baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev,train,report]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -21,6 +23,9 @@ run: install  ## serve the shipped weights on http://127.0.0.1:$(PORT)
 test: install  ## the whole test suite
 	$(BIN)/python -m pytest
 
+test-quick: install  ## the suite without the slow tests (real servers, soak)
+	$(BIN)/python -m pytest -m "not slow"
+
 lint: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
@@ -29,72 +34,39 @@ lint: install
 smoke: install  ## start a real server and exercise it with curl
 	bash scripts/smoke.sh
 
-dataset: install  ## the default synthetic data set under data/ (about 35 s)
+dataset: install  ## the synthetic data set under data/ (about 30 s)
 	$(BIN)/graspseg-dataset --out data
 
-preview: install
+preview: install  ## docs/preview.png: every sub-type of every class, coloured by label
 	$(BIN)/graspseg-preview --out docs/preview.png
 
-train: dataset  ## the shipped model: the thirteenth fine-tune, the first on the outer-surface data, from weights/checkpoints/ (resumable: add ARGS=--resume)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage13.toml $(ARGS)
+train: dataset  ## the shipped recipe from scratch, one config (resumable: ARGS=--resume)
+	$(BIN)/graspseg-train configs/graspseg_dgcnn.toml $(ARGS)
 
-train-stage12: dataset  ## the twelfth fine-tune (on the data set before the parts were joined); the mean of its epochs 3-7 is weights/checkpoints/partseg_dgcnn_mesh_finetune_stage12.average_03-07.pt, which `make train` starts from
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage12.toml $(ARGS)
+finetune: dataset  ## the shipped weights fine-tuned by the shipped fine-tune recipe (resumable: ARGS=--resume)
+	$(BIN)/graspseg-train configs/graspseg_dgcnn_finetune.toml $(ARGS)
 
-train-stage11: dataset  ## the eleventh fine-tune; its best epoch (6) is weights/checkpoints/partseg_dgcnn_mesh_finetune_stage11.best.pt, which `make train-stage12` starts from
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage11.toml $(ARGS)
+export: dataset  ## $(RUN)'s best epoch to weights/graspseg_dgcnn.pt and its card, then its test metrics
+	$(BIN)/graspseg-export $(RUN)/best.pt --out weights/graspseg_dgcnn.pt
+	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --protocols all --write-card
 
-train-stage10: dataset  ## the tenth fine-tune; `make train` starts from the mean of its epochs 7 and 8 (graspseg-average runs/partseg_dgcnn_mesh_finetune_stage10/epochs/epoch_0{7,8}.pt --out weights/checkpoints/partseg_dgcnn_mesh_finetune_stage10.average_07-08.pt)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage10.toml $(ARGS)
+evaluate: install  ## the served weights on the test sets (cached by sha256)
+	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data
 
-train-stage8: dataset  ## the eighth fine-tune, which `make train-stage10` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage8.toml $(ARGS)
-
-train-stage7: dataset  ## the seventh fine-tune, which `make train-stage8` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage7.toml $(ARGS)
-
-train-stage6: dataset  ## the sixth fine-tune, which `make train-stage7` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage6.toml $(ARGS)
-
-train-stage5: dataset  ## the fifth fine-tune, which `make train-stage6` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage5.toml $(ARGS)
-
-train-stage4: dataset  ## the fourth fine-tune, which `make train-stage5` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage4.toml $(ARGS)
-
-train-stage3: dataset  ## the third fine-tune, which `make train-stage4` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage3.toml $(ARGS)
-
-train-stage2: dataset  ## the second fine-tune, which `make train-stage3` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune_stage2.toml $(ARGS)
-
-train-stage1: dataset  ## the first fine-tune, which `make train-stage2` starts from (save its best.pt's model to weights/checkpoints/ to use it)
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_finetune.toml $(ARGS)
-
-train-base: dataset  ## the 8-epoch run the first fine-tune starts from; copy its last.pt to weights/checkpoints/ to use it
-	$(BIN)/graspseg-train configs/partseg_dgcnn_mesh_unweighted.toml $(ARGS)
-
-SHIPPED_RUN := runs/partseg_dgcnn_mesh_finetune_stage13
-SHIPPED_CHECKPOINT := weights/checkpoints/partseg_dgcnn_mesh_finetune_stage13.best.pt
-
-export: dataset  ## the thirteenth fine-tune's best epoch (5), as shipped, taken from a fresh `make train` when there is one; needs the training split for the card's up-axis prior
-	if [ -f $(SHIPPED_RUN)/epochs/epoch_05.pt ]; then cp $(SHIPPED_RUN)/epochs/epoch_05.pt $(SHIPPED_CHECKPOINT); else echo "no $(SHIPPED_RUN)/epochs: exporting the committed $(SHIPPED_CHECKPOINT)"; fi
-	$(BIN)/graspseg-export $(SHIPPED_CHECKPOINT) --out weights/graspseg_dgcnn.pt
-
-evaluate: install
-	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --write-card
+protocols: dataset  ## the served weights on clouds as clients send them, synthetic and ../shared/realdata (about 40 min)
+	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --sets --protocols all
 
 BASELINES := pointnet pointnet2 dgcnn_knn_unweighted dgcnn_knn_weighted dgcnn_mesh_unweighted dgcnn_mesh_weighted
 
 baselines: dataset  ## train the report's other methods, one after the other (resumable: ARGS=--resume)
-	for b in $(BASELINES); do $(BIN)/graspseg-train configs/partseg_$$b.toml $(ARGS) || exit 1; done
+	for b in $(BASELINES); do $(BIN)/graspseg-train configs/baseline_$$b.toml $(ARGS) || exit 1; done
 
-export-baselines: dataset  ## export them to weights/baselines/ with their test-split metrics (the report has the rest); networks alone, no smoothing
+export-baselines: dataset  ## export them to weights/baselines/ with their test-split metrics; networks alone, no smoothing
 	for b in $(BASELINES); do \
-	  $(BIN)/graspseg-export runs/partseg_$$b/best.pt --out weights/baselines/$$b.pt --name graspseg-$$b --smoothing none && \
+	  $(BIN)/graspseg-export runs/baseline_$$b/best.pt --out weights/baselines/$$b.pt --name graspseg-$$b --smoothing none && \
 	  $(BIN)/graspseg-evaluate --weights weights/baselines/$$b.pt --data data --sets test --write-card || exit 1; done
 
-report: dataset  ## reports/benchmark.md and its figures, from the committed weights (about 15 min)
+report: dataset  ## reports/benchmark.md and its figures, from the committed weights
 	$(BIN)/graspseg-report --config configs/report_benchmark.toml --data data --out reports
 
 bench: install  ## reports/performance.md (needs `hey`: apt-get install hey; a quiet machine, a few minutes)

@@ -25,17 +25,19 @@ WARMUP_RUNS = 3
 
 def load_model(state: ServiceState) -> None:
     """Load and verify the weights, then warm up before reporting ready."""
-    segmenter = Segmenter.from_file(state.settings.weights)
+    settings = state.settings
+    batcher = None
+    if settings.batch_max > 1:
+        batcher = lambda network: MicroBatcher(network, settings.batch_max, settings.batch_wait_ms)  # noqa: E731
+        log.info("micro-batching on: up to %d clouds, %.1f ms wait", settings.batch_max, settings.batch_wait_ms)
+    segmenter = Segmenter.from_file(settings.weights, forward=batcher)
     rng = np.random.default_rng(0)
     warm = rng.normal(size=(segmenter.points, 3)).astype(np.float32)
     for _ in range(WARMUP_RUNS):  # TorchScript's profiling executor optimises over the first calls
         segmenter.segment(warm, 0)
-    if state.settings.batch_max > 1:
-        segmenter.forward = MicroBatcher(segmenter.network, state.settings.batch_max, state.settings.batch_wait_ms)
-        log.info("micro-batching on: up to %d clouds, %.1f ms wait", state.settings.batch_max, state.settings.batch_wait_ms)
     state.segmenter = segmenter
     state.ready = True
-    log.info("model %s %s ready (sha256 %s)", segmenter.card["name"], segmenter.card["version"], segmenter.card["sha256"])
+    log.info("model %s %s ready (sha256 %s)", segmenter.card.name, segmenter.card.version, segmenter.card.sha256)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -80,7 +80,7 @@ def classes() -> list[ClassInfo]:
 @router.get("/model", dependencies=[Depends(require_key)], responses={401: ERRORS[401], 503: ERRORS[503]}, tags=["model"])
 def model_card(request: Request) -> dict:
     """The weights card: classes, version, training, metrics, sha256."""
-    return ready_state(request).segmenter.card
+    return ready_state(request).segmenter.card.as_dict()
 
 
 @router.get("/metrics", response_class=PlainTextResponse, tags=["probes"])

@@ -7,6 +7,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, Field
 
+from model.card import ModelCard
 from model.classes import ObjectClass
 from model.pipeline import RequestResult
 
@@ -104,7 +105,7 @@ class ClassInfo(BaseModel):
     part_ids: list[int]
 
 
-def segment_response(result: RequestResult, cls: ObjectClass, card: dict, total_ms: float) -> SegmentResponse:
+def segment_response(result: RequestResult, cls: ObjectClass, card: ModelCard, total_ms: float) -> SegmentResponse:
     """The JSON answer for one segmented upload (numpy does the per-point rounding: for 200,000
     points a Python loop over them cost more than the network)."""
     seg = result.segmentation
@@ -123,7 +124,7 @@ def segment_response(result: RequestResult, cls: ObjectClass, card: dict, total_
             model=round(result.timings_ms["model"], 2),
             total=round(total_ms, 2),
         ),
-        model=ModelRef(name=card["name"], version=card["version"], sha256=card["sha256"]),
+        model=ModelRef(name=card.name, version=card.version, sha256=card.sha256),
         neighbourhood=seg.neighbourhood,
         orientation=result.orientation,
         up=[round(v, 4) for v in seg.up],

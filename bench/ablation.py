@@ -3,7 +3,7 @@
     python bench/ablation.py [--epochs 3] [--points 512] [--out docs/ablation.md]
 
 All four runs share the data, seed, augmentation and a budget smaller than the shipped model's
-(the two cores here cannot train four full runs in a session): ``--epochs`` epochs at
+(two CPU cores cannot train four full runs quickly): ``--epochs`` epochs at
 ``--points`` points, validated and tested at the same point count, on the clean and the
 uneven-density test sets.
 """
@@ -17,16 +17,17 @@ from pathlib import Path
 import torch
 
 from model.classes import class_names
-from model.evaluation.evaluate import evaluate_sets
+from model.data.dataset import load_split
+from model.evaluation.predict import score, split_probabilities
 from model.network.dgcnn import DGCNNPartSeg
 from model.training.config import load_config
 from model.training.train import train
 
 CONFIGS = (
-    ("enhanced: mesh neighbours, weighted loss", "configs/partseg_dgcnn_mesh_weighted.toml"),
-    ("mesh neighbours, unweighted loss", "configs/partseg_dgcnn_mesh_unweighted.toml"),
-    ("plain DGCNN: k-NN, weighted loss", "configs/partseg_dgcnn_knn_weighted.toml"),
-    ("plain DGCNN: k-NN, unweighted loss", "configs/partseg_dgcnn_knn_unweighted.toml"),
+    ("enhanced: mesh neighbours, weighted loss", "configs/baseline_dgcnn_mesh_weighted.toml"),
+    ("mesh neighbours, unweighted loss", "configs/baseline_dgcnn_mesh_unweighted.toml"),
+    ("plain DGCNN: k-NN, weighted loss", "configs/baseline_dgcnn_knn_weighted.toml"),
+    ("plain DGCNN: k-NN, unweighted loss", "configs/baseline_dgcnn_knn_unweighted.toml"),
 )
 SETS = ("test", "test_uneven_density")
 
@@ -53,7 +54,11 @@ def main(argv: list[str] | None = None) -> None:
         model = DGCNNPartSeg(k=config["k"])
         model.load_state_dict(state["model"])
         model.eval()
-        results = evaluate_sets(model, config["k"], config["neighbourhood"], args.data, SETS, points=args.points)
+        results = {}
+        for set_name in SETS:
+            split = load_split(args.data / f"{set_name}.npz")
+            scored = split_probabilities(model, config["k"], config["neighbourhood"], split, set_name, args.data / "cache", args.points)
+            results[set_name] = score(scored.probs, scored.labels, split.class_ids)
         for set_name, s in results.items():
             cells = " | ".join(f"{s.per_class[n]:.2f}" for n in names)
             rows.append(f"| {label} | {set_name} | {s.gmiou:.2f} | {cells} | {minutes:.1f} |")

@@ -21,8 +21,7 @@ from scipy.spatial import cKDTree
 
 from model.classes import resolve_class
 from model.data.dataset import load_split
-from model.evaluation.evaluate import split_probabilities
-from model.evaluation.predict import score
+from model.evaluation.predict import score, split_probabilities
 from model.geometry.normalize import normalize_points
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 

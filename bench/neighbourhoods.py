@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "Shortcut share: the fraction of neighbour pairs whose distance along the true surface (shortest path over "
         f"{DENSE:,} points sampled on the generating mesh) is more than twice their straight-line distance. "
-        "Lower is better. Time: median per 2,048-point cloud on this machine (2 CPU cores).",
+        "Lower is better. Time: median per 2,048-point cloud on the machine that ran it (2 CPU cores).",
         "",
         "| method | time (ms), median | shortcut share, mean | worst shape | robustness (noise, duplicates, flat, "
         "collinear, identical, 5 points) | install and licence |",

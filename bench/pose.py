@@ -21,12 +21,12 @@ import torch
 from latency import segment_latency
 
 from model.classes import class_names
+from model.data.cache import cached_subsets, take_subsets
 from model.data.dataset import load_split, make_variant
 from model.evaluation.predict import candidate_probabilities
 from model.geometry.pose import LIKELIHOOD_WEIGHT, UpPrior
 from model.inference import Segmenter
 from model.metrics import object_ious, summarize
-from model.training.data import cached_subsets, take_subsets
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 WEIGHTS = (0.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> None:
         "# Finding the up axis (`orientation=any`)",
         "",
         f"Made by `python bench/pose.py --weights {shown(args.weights)}` (weights sha256 {card['sha256'][:16]}…), "
-        f"{time.perf_counter() - t0:.0f} s on this machine. gmIoU in percent; the validation split is put in random "
+        f"{time.perf_counter() - t0:.0f} s on two CPU cores. gmIoU in percent; the validation split is put in random "
         f"poses with seed {VAL_SO3_SEED}. The service uses weight {LIKELIHOOD_WEIGHT:g} with the share rule (model.geometry.pose), "
         "chosen on the validation column.",
         "",

@@ -26,8 +26,8 @@ from scipy.special import expit, logit
 
 from model.classes import CLASSES
 from model.data.dataset import load_split
-from model.evaluation.evaluate import EVAL_SETS, scores_table, split_probabilities
-from model.evaluation.predict import score
+from model.evaluation.evaluate import EVAL_SETS, scores_table
+from model.evaluation.predict import score, split_probabilities
 from model.geometry.smoothing import MeshSmoothing
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 

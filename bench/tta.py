@@ -19,8 +19,7 @@ import torch
 from latency import segment_latency
 
 from model.data.dataset import load_split
-from model.evaluation.evaluate import split_probabilities
-from model.evaluation.predict import score
+from model.evaluation.predict import score, split_probabilities
 from model.geometry.views import MAX_VIEWS, SERVED, VIEWS
 from model.inference import Segmenter
 from model.metrics import SegmentationScores
@@ -47,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     k, method, points = int(card["k"]), card["neighbourhood"]["method"], int(card["points"])
     probs, labels = {}, None
     for name, view in VIEWS.items():
-        scored = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, views=(view,))
+        scored = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, view=view)
         labels, probs[name] = scored.labels, scored.probs
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
     first = score(probs["identity"], labels, split.class_ids)

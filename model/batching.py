@@ -16,7 +16,7 @@ from concurrent.futures import Future
 
 import torch
 
-from model.evaluation.predict import Network
+from model.inference import Network
 
 
 class MicroBatcher:

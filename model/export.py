@@ -121,20 +121,38 @@ def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
 
 
 def training_lineage(config: dict) -> list[dict]:
-    """The runs a fine-tune was initialised from, nearest first, each with its config, epochs and
-    wall time: the shipped model is a chain of fine-tunes, and its card should account for all
-    of them, not only the last. A checkpoint that is not on disk is named and ends the chain."""
+    """The runs a fine-tune was initialised from, nearest first, each with its config file,
+    epochs and wall time, so the card accounts for the whole training, not only the last run.
+    Exported weights (a TorchScript file with its card) are named with their sha256 and their own
+    card's lineage follows; a checkpoint that is not on disk is named and ends the chain."""
     chain: list[dict] = []
     source = config.get("init_from")
     while source:
         if not Path(source).exists():
             chain.append({"checkpoint": source, "missing": "not on disk when these weights were exported"})
             break
+        if card_path(Path(source)).exists():
+            card = json.loads(card_path(Path(source)).read_text())
+            training = card.get("training", {})
+            entry = {"weights": source, "name": card.get("name"), "sha256": card.get("sha256"), "epochs": training.get("epochs")}
+            chain.append(
+                {**entry, "wall_time_s": training.get("wall_time_s"), "config_file": training.get("config", {}).get("config_file")}
+            )
+            chain += [_compact(stage) for stage in training.get("initialised_from", [])]
+            break
         base = torch.load(source, weights_only=False, map_location="cpu")
         base_config = base.get("config", {})
         chain.append({"checkpoint": source, "config": base_config, "epochs": base["epoch"] + 1, "wall_time_s": round(base["elapsed"])})
         source = base_config.get("init_from")
     return chain
+
+
+def _compact(stage: dict) -> dict:
+    """An earlier stage of the lineage without its full config (docs/experiments.md has them)."""
+    out = {k: v for k, v in stage.items() if k != "config"}
+    if "config" in stage:
+        out["config_file"] = stage["config"].get("config_file")
+    return out
 
 
 def main(argv: list[str] | None = None) -> None:

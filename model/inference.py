@@ -1,4 +1,11 @@
-"""The request path without HTTP: resample, normalise, neighbourhoods, network, carry back."""
+"""The one inference path: resample, normalise, neighbourhoods, network, pose, views, smoothing.
+
+The service, the evaluation (``graspseg-evaluate``, the client protocols), the offline tools and
+the benchmarks all call ``Segmenter.segment``, so a served request and an evaluated object
+cannot differ. Its settings come from the typed weights card (``model.card``), never from code
+constants, and what runs the network (the network itself, or a micro-batcher around it) is
+passed in when the segmenter is built.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from model.card import ModelCard
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
@@ -18,6 +26,9 @@ from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import apply_views, served_views
 from model.network.dgcnn import class_part_scores
 from model.weights import load_torchscript
+
+Network = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+ORIENTATIONS = ("up", "any")
 
 
 @dataclass
@@ -37,14 +48,10 @@ class Segmentation:
     smoothing: MeshSmoothing | None = None
 
 
-ORIENTATIONS = ("up", "any")
-
-
-def graspable_probability(network: Callable, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+def graspable_probability(network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
     """(F, N, 3) network-frame clouds -> (F, N) graspable probability, in one forward pass: the
     softmax over the class's two parts. ``class_ids`` (F,) and ``neighbours`` (F, N, k) may have a
-    leading 1 to share one class and one neighbourhood across the frames (poses, views), as the
-    service's requests do; the evaluation calls this too, so what it measures is what is served."""
+    leading 1 to share one class and one neighbourhood across the frames (poses, views)."""
     pts = torch.from_numpy(np.ascontiguousarray(frames)).transpose(1, 2).contiguous()
     cls = torch.from_numpy(np.asarray(class_ids, dtype=np.int64)).expand(len(frames))
     nbr = torch.from_numpy(np.asarray(neighbours, dtype=np.int64))
@@ -54,24 +61,29 @@ def graspable_probability(network: Callable, frames: np.ndarray, class_ids: np.n
 
 
 class Segmenter:
-    """Wraps one loaded network and the card's settings (points, k, neighbourhood)."""
+    """One loaded network and its card's recipe.
 
-    def __init__(self, network: torch.nn.Module, card: dict) -> None:
+    ``forward`` is what runs the network: by default the network itself; the service passes a
+    ``model.batching.MicroBatcher`` around it to join concurrent requests' forwards.
+    """
+
+    def __init__(self, network: torch.nn.Module, card: ModelCard, forward: Network | None = None) -> None:
         self.network = network
-        # what runs the network: the network itself, or a MicroBatcher around it
-        self.forward = network
+        self.forward: Network = network if forward is None else forward
         self.card = card
-        self.points = int(card["points"])
-        self.k = int(card["k"])
-        self.method = card["neighbourhood"]["method"]
-        self.alpha = float(card["neighbourhood"].get("alpha", 2.0))
-        self.up_prior = UpPrior.from_card(card)
-        self.smoothing = MeshSmoothing.from_card(card)
+        self.points = card.points
+        self.k = card.k
+        self.method = card.neighbourhood.method
+        self.alpha = card.neighbourhood.alpha
+        self.up_prior = UpPrior.from_card(card.as_dict())
+        rule = card.postprocess.smoothing if card.postprocess else None
+        self.smoothing = None if rule is None else MeshSmoothing(rule.k, rule.blend, rule.rounds)
 
     @classmethod
-    def from_file(cls, weights: Path) -> Segmenter:
+    def from_file(cls, weights: Path, forward: Callable[[Network], Network] | None = None) -> Segmenter:
+        """The verified weights and card; ``forward`` wraps the loaded network (a batcher)."""
         network, card = load_torchscript(weights)
-        return cls(network, card)
+        return cls(network, ModelCard.parse(card, str(weights)), None if forward is None else forward(network))
 
     @torch.inference_mode()
     def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1) -> Segmentation:
@@ -79,15 +91,14 @@ class Segmenter:
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
         one batch, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), one forward pass each. The
-        card's smoothing rule, if any, comes last, after the pose is chosen and the views averaged,
-        as the evaluation applies it (model.evaluation.predict)."""
+        card's smoothing rule, if any, comes last, after the pose is chosen and the views averaged."""
         if orientation not in ORIENTATIONS:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         maps = served_views(views)
         t0 = time.perf_counter()
         idx = resample_indices(len(points), self.points)
         sampled = points[idx]
-        unit, _, _ = normalize_points(sampled)
+        unit, _, _ = normalize_points(sampled, np.float64)  # float32 only once in the network frame
         if orientation == "up":
             frames, ups = apply_views(to_network_frame(unit), maps), np.array([[0.0, 0.0, 1.0]])
         else:

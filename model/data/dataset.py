@@ -17,14 +17,18 @@ import numpy as np
 from tqdm import tqdm
 
 from model.classes import CLASSES, NUM_CLASSES
-from model.data import augment
+from model.data import augment, protocols
 from model.data.generate import POINTS_PER_SHAPE, build_parts, combine, sample_shape
 from model.geometry.normalize import normalize_points
+from model.geometry.resample import resample_indices
 
 SPLITS = ("train", "val", "test")
 SPLIT_FRACTIONS = (0.70, 0.15, 0.15)
 VARIANTS = ("noise_0.01", "noise_0.02", "uneven_density", "partial_view", "so3")
 DENSE_SAMPLES = 8192
+# clouds as clients send them (model.data.protocols), for training; resampled as the service does
+SENSOR_KINDS = ("single_view", "sparse", "voxel")
+OUTLIER_SHARE = 0.01  # at most this share of a single view's points are stray returns
 
 
 @dataclass
@@ -151,9 +155,11 @@ def perturb_shape(
         return augment.jitter(points, rng, sigma=float(name.split("_")[1]), clip=1.0), labels
     if name == "so3":
         return augment.rotate(points, augment.random_rotation(rng, "so3")), labels
-    if name not in ("uneven_density", "partial_view", "resample"):
-        raise ValueError(f"unknown perturbation {name!r}; choose from {VARIANTS + ('resample',)}")
+    if name not in ("uneven_density", "partial_view", "resample", *SENSOR_KINDS):
+        raise ValueError(f"unknown perturbation {name!r}; choose from {VARIANTS + ('resample', *SENSOR_KINDS)}")
     dense, dense_lab = dense_sample(class_id, seed)
+    if name in SENSOR_KINDS:
+        return sensor_cloud(name, dense, dense_lab, rng)
     if name == "uneven_density":
         keep = augment.thin_by_density(dense, POINTS_PER_SHAPE, rng)
     elif name == "partial_view":
@@ -163,6 +169,31 @@ def perturb_shape(
         keep = np.sort(rng.choice(len(dense), POINTS_PER_SHAPE, replace=False))
     pts, _, _ = normalize_points(dense[keep])
     return pts, dense_lab[keep]
+
+
+def with_outliers(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, share: float = OUTLIER_SHARE):
+    """Up to ``share`` more points scattered in the bounding box grown by a tenth, each taking its
+    nearest surface point's label: the stray returns a depth sensor gives at edges."""
+    count = int(rng.integers(0, int(share * len(points)) + 1))
+    if count == 0:
+        return points, labels
+    low, high = points.min(axis=0), points.max(axis=0)
+    margin = 0.1 * (high - low)
+    stray = rng.uniform(low - margin, high + margin, (count, 3))
+    return np.vstack([points, stray]), np.concatenate([labels, protocols.nearest_labels(stray, points, labels)])
+
+
+def sensor_cloud(kind: str, dense: np.ndarray, dense_labels: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A client protocol's cloud (``model.data.protocols``) made from a dense surface sample, then
+    resampled to the network's count and normalised exactly as the service does, so training sees
+    the repeated points of a sparse upload as the network is served them."""
+    cloud = protocols.client_cloud(kind, dense, dense_labels, rng)
+    points, labels = cloud.points, cloud.labels
+    if kind == "single_view":
+        points, labels = with_outliers(points, labels, rng)
+    keep = resample_indices(len(points), POINTS_PER_SHAPE)
+    unit, _, _ = normalize_points(points[keep])
+    return unit, labels[keep]
 
 
 def dense_sample(class_id: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -82,17 +82,33 @@ def main(argv: list[str] | None = None) -> None:
         render_predictions(args.weights, args.split, args.out, max(1, args.per_class // 2))
         print(f"wrote {args.out}")
         return
-    from model.data.generate import sample_shape
-
-    rows = []
-    for cls in CLASSES:
-        row = []
-        for i in range(args.per_class):
-            shape = sample_shape(cls.id, args.seed * 100_000 + cls.id * 1000 + i)
-            row.append((shape.points, shape.labels, f"{cls.name} {i}"))
-        rows.append(row)
-    render_grid(rows, args.out, [c.name for c in CLASSES])
+    rows, names = preview_rows(args.per_class, args.seed)
+    render_grid(rows, args.out, names)
     print(f"wrote {args.out}")
+
+
+def preview_rows(per_class: int, seed: int = 0) -> tuple[list[list[tuple[np.ndarray, np.ndarray, str]]], list[str]]:
+    """One row per class, or per sub-type (``style``) for the classes that have them, so a person
+    can check every kind of object the generator makes."""
+    from model.data.generate import build_parts, sample_shape
+
+    rows, names = [], []
+    for cls in CLASSES:
+        base = seed * 100_000 + cls.id * 1000
+        style = build_parts(cls.id, base)[1].get("style")
+        if style is None:
+            shapes = [sample_shape(cls.id, base + i) for i in range(per_class)]
+            rows.append([(s.points, s.labels, f"{cls.name} {i}") for i, s in enumerate(shapes)])
+            names.append(cls.name)
+            continue
+        by_style: dict[str, list[int]] = {}
+        for i in range(60 * per_class):
+            by_style.setdefault(build_parts(cls.id, base + i)[1]["style"], []).append(base + i)
+        for style, seeds in sorted(by_style.items()):
+            shapes = [sample_shape(cls.id, s) for s in seeds[:per_class]]
+            rows.append([(s.points, s.labels, f"{style} {i}") for i, s in enumerate(shapes)])
+            names.append(f"{cls.name}: {style}")
+    return rows, names
 
 
 if __name__ == "__main__":

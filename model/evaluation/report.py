@@ -25,13 +25,11 @@ import torch
 from model.classes import CLASSES
 from model.data.dataset import Split, load_split
 from model.data.realdata import DEFAULT_ROOT, UP_AXIS, realdata_split
-from model.evaluation.evaluate import EVAL_SETS, cached_scores, scores_table
+from model.evaluation.evaluate import EVAL_SETS, scores_table, segmenter_for, served_scores
 from model.evaluation.figures import box_plots, prediction_grid
-from model.evaluation.predict import predict_graspable
 from model.evaluation.statistics import dunnett_vs_control, f_test_variances, one_way_anova, unpaired_t_test
-from model.geometry.neighbourhood import neighbourhood
+from model.inference import Segmenter
 from model.metrics import SegmentationScores, object_ious, summarize
-from model.weights import load_torchscript
 
 NOISY_SET = "test_noise_0.02"
 REALDATA = "realdata"
@@ -81,12 +79,10 @@ def floor_scores(split: Split) -> SegmentationScores:
     return summarize(object_ious(np.zeros_like(split.labels), split.labels), split.class_ids)
 
 
-def predictions(network, card: dict, split: Split, per_class: int) -> tuple[np.ndarray, np.ndarray]:
-    """0/1 predictions for the first objects of each class (figures): indices and labels."""
+def predictions(segmenter: Segmenter, split: Split, per_class: int) -> tuple[Split, np.ndarray]:
+    """0/1 predictions for the first objects of each class (figures): the objects and labels."""
     chosen = first_per_class(split, per_class)
-    nbr = np.stack([neighbourhood(p, int(card["k"]), card["neighbourhood"]["method"]).indices for p in chosen.points])
-    probs = predict_graspable(network, chosen.points, chosen.class_ids, nbr)
-    return chosen, (probs > 0.5).astype(np.uint8)
+    return chosen, np.stack([segmenter.segment(p, int(c)).labels for p, c in zip(chosen.points, chosen.class_ids, strict=True)])
 
 
 def evaluated(seconds: float, reused: int, sets: int) -> str:
@@ -147,14 +143,14 @@ def run_report(
     out_dir: Path,
     realdata_root: Path | None = DEFAULT_ROOT,
     per_class: int | None = None,
-    points: int | None = None,
     figure_objects: int = 2,
     use_cache: bool = True,
 ) -> Path:
     """Evaluate every method of ``config`` and write ``out_dir/benchmark.md`` with its figures."""
     started = time.perf_counter()
     methods, control = load_methods(config)
-    loaded = {m.key: load_torchscript(m.weights) for m in methods}
+    # the networks alone, so the methods compare as networks (graspseg-evaluate gives served figures)
+    loaded = {m.key: segmenter_for(m.weights, network_only=True) for m in methods}
     suffix = f"_first{per_class}" if per_class else ""
     sets: dict[str, Split] = {}
     for name in EVAL_SETS:
@@ -170,10 +166,10 @@ def run_report(
     seconds: dict[str, float] = {}
     reused: dict[str, int] = {}
     for m in methods:
-        network, card = loaded[m.key]
         t0 = time.perf_counter()
         scored = {
-            name: cached_scores(network, card, split, name + suffix, data_dir / "cache", points, use_cache) for name, split in sets.items()
+            name: served_scores(loaded[m.key], split, name + suffix, data_dir / "cache", use_cache=use_cache)
+            for name, split in sets.items()
         }
         results[m.key] = {name: s for name, (s, _) in scored.items()}
         reused[m.key] = sum(r for _, r in scored.values())
@@ -183,18 +179,15 @@ def run_report(
     figures = out_dir / "figures"
     test_by_label = {m.label: results[m.key]["test"] for m in methods}
     box = box_plots(test_by_label, figures)
-    ctrl_net, ctrl_card = loaded[control]
     visual = []
     for set_name, file, caption in (("test", "visual_test.png", "clean"), (NOISY_SET, "visual_noise.png", "noise 0.02")):
         if set_name in sets:
-            chosen, pred = predictions(ctrl_net, ctrl_card, sets[set_name], figure_objects)
+            chosen, pred = predictions(loaded[control], sets[set_name], figure_objects)
             visual.append(prediction_grid(chosen.points, chosen.labels, pred, chosen.class_ids, figures / file, figure_objects, caption))
 
     command = f"graspseg-report --config {config} --data {data_dir} --out {out_dir}"
     if per_class:
         command += f" --per-class {per_class}"
-    if points:
-        command += f" --points {points}"
     total = time.perf_counter() - started
     ctrl_label = next(m.label for m in methods if m.key == control)
     lines = [
@@ -216,7 +209,7 @@ def run_report(
         "|---|---|---|---|---|---|---|---|",
     ]
     for m in methods:
-        card = loaded[m.key][1]
+        card = loaded[m.key].card.as_dict()
         tr = card.get("training", {})
         loss = "weighted CE (paper)" if card.get("loss", {}).get("weighted") else "plain CE"
         scheduled = sum(p["epochs"] for p in tr.get("config", {}).get("phases", [])) or "?"
@@ -228,7 +221,7 @@ def run_report(
     n_test = len(sets["test"])
     lines += [
         "",
-        f"## Table 1: mIoU on the synthetic test split ({n_test} objects, {points or sets['test'].points.shape[1]} points each)",
+        f"## Table 1: mIoU on the synthetic test split ({n_test} objects, {sets['test'].points.shape[1]} points each)",
         "",
     ]
     rows = [(m.label, results[m.key]["test"], f"{m.paper_gmiou:.2f}" if m.paper_gmiou else "–") for m in methods]
@@ -261,7 +254,7 @@ def run_report(
         rows = [(m.label, results[m.key][REALDATA], "") for m in methods] + [("floor: nothing graspable", floor_scores(sets[REALDATA]), "")]
         lines += scores_table(rows)
     else:
-        lines.append("Skipped: `../shared/realdata` does not exist on this machine (the real objects are not part of the repository).")
+        lines.append("Skipped: `../shared/realdata` does not exist (the real objects are not part of the repository).")
     lines += ["", "## Statistics", ""]
     lines += statistics_section(methods, control, {m.key: results[m.key]["test"] for m in methods})
     lines += ["", "## Figures", ""]
@@ -288,12 +281,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("reports"))
     parser.add_argument("--realdata", type=Path, default=DEFAULT_ROOT, help="folder of the real objects (skipped when absent)")
     parser.add_argument("--per-class", type=int, default=None, help="only the first N objects per class (quick runs)")
-    parser.add_argument("--points", type=int, default=None, help="evaluate on N of each object's points (quick runs)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--no-cache", action="store_true", help="evaluate every model again instead of reusing scores by sha256")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
-    run_report(args.config, args.data, args.out, args.realdata, args.per_class, args.points, use_cache=not args.no_cache)
+    run_report(args.config, args.data, args.out, args.realdata, args.per_class, use_cache=not args.no_cache)
 
 
 if __name__ == "__main__":

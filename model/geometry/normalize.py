@@ -5,18 +5,21 @@ from __future__ import annotations
 import numpy as np
 
 
-def normalize_points(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+def normalize_points(points: np.ndarray, dtype: type = np.float32) -> tuple[np.ndarray, np.ndarray, float]:
     """Return (points in the unit sphere, centre, scale) with ``x_unit = (x - centre) / scale``.
 
     Training and serving both call this, so a cloud in the caller's metres or millimetres ends
-    up in the same frame the network was trained on.
+    up in the same frame the network was trained on. The service keeps ``dtype`` float64 until the
+    canonical yaw is applied: rounding to float32 first would make the yaw found depend on the
+    frame the cloud came in, by float32 rounding, enough to move a label near 0.5 (a cloud in
+    millimetres, translated and turned, then got other labels on up to 0.3 % of its points).
     """
     pts = np.asarray(points, dtype=np.float64)
     centre = pts.mean(axis=0)
     scale = float(np.linalg.norm(pts - centre, axis=1).max())
     if not np.isfinite(scale) or scale <= 0.0:
         scale = 1.0
-    return ((pts - centre) / scale).astype(np.float32), centre.astype(np.float32), scale
+    return ((pts - centre) / scale).astype(dtype), centre.astype(np.float32), scale
 
 
 def canonical_yaw(points: np.ndarray) -> np.ndarray:

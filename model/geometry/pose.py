@@ -21,9 +21,9 @@ from model.classes import CLASSES, NUM_CLASSES
 from model.geometry.normalize import to_network_frame
 
 CANDIDATES = 6
-# Weight of the labels' mean log-confidence against the log prior of the principal axis; chosen
-# on the validation split in random SO(3) poses (bench/pose.py prints the sweep): 300, with the
-# share rule, for the weights shipped now (92.42 against 92.24 for 100 and 92.37 for 1000).
+# Weight of the labels' mean log-confidence against the log prior of the principal axis, written
+# into the card at export; chosen on the validation split in random SO(3) poses (bench/pose.py
+# prints the sweep, docs/pose.md records it). The served value is the card's.
 LIKELIHOOD_WEIGHT = 300.0
 
 
@@ -34,23 +34,26 @@ class UpPrior:
 
     rank_counts: np.ndarray
     share_range: np.ndarray | None = None
+    weight: float = LIKELIHOOD_WEIGHT  # the labels' confidence against the prior (choose_up)
 
     @classmethod
     def from_card(cls, card: dict, with_share: bool = True) -> UpPrior:
         """The weights card's prior (written by model.export.pose_prior); flat for weights exported
-        without it. ``with_share`` (the service's rule) adds the graspable-share ranges: with run
-        8's and run 9's weights it scored 0.6-0.7 higher on validation in random poses than the
-        prior and confidence alone, and lifted real knives with the pose found from 40.0 to 56.8
-        (docs/pose.md, README); bench/pose.py measures both."""
+        without it. ``with_share`` (the service's rule) adds the graspable-share ranges, which
+        scored higher on validation in random poses than the prior and confidence alone
+        (bench/pose.py measures both, docs/pose.md records the figures)."""
         pose = card.get("pose", {})
         counts = pose.get("up_rank_counts", {})
         shares = pose.get("graspable_share_range")
         return cls(
             rank_counts=np.array([counts.get(c.name, [0, 0, 0]) for c in CLASSES], dtype=np.int64),
             share_range=np.array([shares[c.name] for c in CLASSES], dtype=np.float64) if shares and with_share else None,
+            weight=float(pose.get("likelihood_weight", LIKELIHOOD_WEIGHT)),
         )
 
-    def choose(self, probabilities: np.ndarray, class_id: int, weight: float = LIKELIHOOD_WEIGHT) -> int:
+    def choose(self, probabilities: np.ndarray, class_id: int, weight: float | None = None) -> int:
+        """The candidate kept for a class; ``weight`` overrides the card's (a sweep's)."""
+        weight = self.weight if weight is None else weight
         share = None if self.share_range is None else (float(self.share_range[class_id, 0]), float(self.share_range[class_id, 1]))
         return choose_up(probabilities, self.rank_counts[class_id], weight, share)
 

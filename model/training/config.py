@@ -16,7 +16,7 @@ from typing import Any
 
 from model.classes import class_names
 from model.data.augment import ROTATIONS
-from model.data.dataset import VARIANTS
+from model.data.dataset import SENSOR_KINDS, VARIANTS
 from model.geometry.neighbourhood import METHODS
 from model.network.build import ARCHITECTURES
 
@@ -85,8 +85,12 @@ def _class_repeat(value: Any) -> str | None:
 
 
 def _resample(value: Any) -> str | None:
-    kinds = ("resample", *VARIANTS)
+    kinds = ("resample", *VARIANTS, *SENSOR_KINDS)
     return None if isinstance(value, list) and all(v in kinds for v in value) else f"a list of kinds from {list(kinds)}"
+
+
+def _sensor_kinds(value: Any) -> str | None:
+    return None if isinstance(value, list) and all(v in SENSOR_KINDS for v in value) else f"a list of kinds from {list(SENSOR_KINDS)}"
 
 
 # field: (required, check). Optional fields have their defaults in the code that reads them.
@@ -111,6 +115,7 @@ TOP: dict[str, tuple[bool, Check]] = {
     "init_from": (False, _existing_file),
     "class_repeat": (False, _class_repeat),
     "val_points": (False, _integer(1)),
+    "val_kinds": (False, _sensor_kinds),
 }
 PHASE: dict[str, tuple[bool, Check]] = {
     "points": (True, _integer(1)),
@@ -157,13 +162,42 @@ def check_config(config: dict, source: str = "the config") -> None:
         raise ConfigError(f"{source} cannot be trained as written:\n  " + "\n  ".join(problems))
 
 
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"{path} does not exist: name a file under configs/") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path} is not valid TOML: {error}") from error
+
+
+def merged(base: dict, override: dict) -> dict:
+    """``override`` over ``base``: tables merge key by key, anything else is replaced."""
+    out = dict(base)
+    for key, value in override.items():
+        out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _resolved(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    """A config with its ``extends`` chain applied (a path relative to the file), so every
+    artefact's config states only what differs from the shared base."""
+    if path.resolve() in seen:
+        raise ConfigError(f"{path} extends itself through {' -> '.join(map(str, seen))}")
+    config = _read_toml(path)
+    parent = config.pop("extends", None)
+    if parent is None:
+        return config
+    if not isinstance(parent, str):
+        raise ConfigError(f"{path}: extends = {parent!r} must be the path of another config (a string)")
+    return merged(_resolved(path.parent / parent, (*seen, path.resolve())), config)
+
+
 def load_config(path: Path) -> dict:
     """A checked training config; ``config_file`` records where it came from for the weights card."""
-    with open(path, "rb") as f:
-        try:
-            config = tomllib.load(f)
-        except tomllib.TOMLDecodeError as error:
-            raise ConfigError(f"{path} is not valid TOML: {error}") from error
+    path = Path(path)
+    config = _resolved(path)
     check_config(config, str(path))
     config["config_file"] = str(path)
     return config

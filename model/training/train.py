@@ -21,15 +21,18 @@ import torch
 from tqdm import tqdm
 
 from model.classes import class_names
+from model.data.cache import cached_resampled, cached_subsets, take_subsets
 from model.data.dataset import load_split
 from model.evaluation.predict import predict_graspable, score
 from model.metrics import SegmentationScores
 from model.network.build import build_network
 from model.network.dgcnn import class_part_scores
 from model.training.config import ConfigError, check_config, load_config
-from model.training.data import batches, cached_resampled, cached_subsets, epoch_order, take_subsets
+from model.training.data import batches, epoch_order
 from model.training.loss import class_loss_weights, weighted_part_loss
+from model.weights import card_path, load_torchscript
 
+VAL_SEED = 777  # the validation protocol clouds are drawn once, the same for every run
 # What an epoch snapshot keeps: enough to export, average or fine-tune from, not to resume.
 SNAPSHOT_KEYS = ("model", "epoch", "best", "elapsed", "config", "loss_weights")
 
@@ -97,26 +100,63 @@ def append_log(path: Path, fields: list[str], row: dict) -> None:
 
 
 @dataclass(frozen=True)
-class Validation:
-    """The validation clouds a run is judged on each epoch, with their neighbourhoods computed once;
-    training and epoch averaging both score through it, so the two figures compare."""
+class ValidationSet:
+    """One set of validation clouds with their neighbourhoods computed once."""
 
+    name: str
     class_ids: np.ndarray
     points: np.ndarray
     labels: np.ndarray
     neighbours: np.ndarray
 
+    def score(self, model: torch.nn.Module) -> SegmentationScores:
+        model.eval()
+        return score(predict_graspable(model, self.points, self.class_ids, self.neighbours), self.labels, self.class_ids)
+
+
+@dataclass(frozen=True)
+class Validation:
+    """The validation clouds a run is judged on each epoch: the clean split and, with
+    ``val_kinds``, the same objects as clients send them (``model.data.protocols``). An epoch's
+    score is the mean gmIoU over the sets, so the kept epoch is the one that serves real clients
+    best, not only clean clouds. Training and epoch averaging both score through it."""
+
+    sets: tuple[ValidationSet, ...]
+
     @classmethod
     def load(cls, config: dict, data_dir: Path) -> Validation:
         split = load_split(data_dir / "val.npz")
         points = int(config.get("val_points", split.points.shape[1]))
-        cache = cached_subsets(split, "val", points, 1, config["k"], config["neighbourhood"], data_dir / "cache")
+        k, method = config["k"], config["neighbourhood"]
+        cache = cached_subsets(split, "val", points, 1, k, method, data_dir / "cache")
         pts, labels = take_subsets(split, cache)
-        return cls(split.class_ids, pts, labels, cache.neighbours[:, 0])
+        sets = [ValidationSet("clean", split.class_ids, pts, labels, cache.neighbours[:, 0])]
+        for kind in config.get("val_kinds", []):
+            clouds = cached_resampled(split, "val", [kind], k, method, data_dir / "cache", seed=VAL_SEED)
+            sets.append(ValidationSet(kind, split.class_ids, clouds.points[:, 0], clouds.labels[:, 0], clouds.neighbours[:, 0]))
+        return cls(tuple(sets))
 
     def score(self, model: torch.nn.Module) -> SegmentationScores:
-        model.eval()
-        return score(predict_graspable(model, self.points, self.class_ids, self.neighbours), self.labels, self.class_ids)
+        return self.score_each(model)[0]
+
+    def score_each(self, model: torch.nn.Module) -> tuple[SegmentationScores, dict[str, float]]:
+        """The mean over the sets of each class's mIoU (so its gmIoU is the mean of the sets'
+        gmIoU), and each set's gmIoU by name."""
+        every = [s.score(model) for s in self.sets]
+        each = {s.name: e.gmiou for s, e in zip(self.sets, every, strict=True)}
+        if len(every) == 1:
+            return every[0], each
+        per_class = {name: float(np.mean([e.per_class[name] for e in every])) for name in every[0].per_class}
+        return SegmentationScores(per_class, float(np.mean(list(per_class.values()))), every[0].per_object, every[0].class_ids), each
+
+
+def initial_weights(path: Path) -> dict:
+    """The state dict a fine-tune starts from: exported weights (a TorchScript file with its card,
+    verified by sha256, so the shipped model can be fine-tuned without its checkpoint) or a
+    training checkpoint."""
+    if card_path(path).exists():
+        return load_torchscript(path)[0].state_dict()
+    return torch.load(path, weights_only=False, map_location="cpu")["model"]
 
 
 def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, max_steps: int | None = None) -> Path:
@@ -155,13 +195,15 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             log_path.unlink()
         if config.get("init_from"):
             # A fine-tune starts from another run's weights with its own optimiser and schedule.
-            model.load_state_dict(torch.load(config["init_from"], weights_only=False)["model"])
+            model.load_state_dict(initial_weights(Path(config["init_from"])))
             print(f"initialised from {config['init_from']}")
 
     validation = Validation.load(config, data_dir)
     kinds = list(config["augmentation"].get("resample", []))
     resampled = cached_resampled(train_split, "train", kinds, k, method, cache_dir, seed=config["seed"]) if kinds else None
-    fields = ["epoch", "points", "visits", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], "seconds"]
+    set_fields = [f"val_{s.name}_gmiou" for s in validation.sets] if len(validation.sets) > 1 else []
+    fields = ["epoch", "points", "visits", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], *set_fields]
+    fields.append("seconds")
     for epoch in range(start_epoch, total_epochs):
         phase = phase_of(config, epoch)
         cache = cached_subsets(train_split, "train", phase["points"], phase["subsets"], k, method, cache_dir, seed=config["seed"])
@@ -191,7 +233,8 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             correct += int((part_scores.argmax(1) == lab).sum())
             seen += lab.numel()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}", acc=f"{correct / seen:.3f}")
-        scores = validation.score(model)
+        scores, each = validation.score_each(model)
+        each = each if len(validation.sets) > 1 else {}
         elapsed += time.perf_counter() - started
         row = {
             "epoch": epoch + 1,
@@ -202,6 +245,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
             "train_acc": f"{correct / max(seen, 1):.4f}",
             "val_gmiou": f"{scores.gmiou:.2f}",
             **{f"val_{n}": f"{v:.2f}" for n, v in scores.per_class.items()},
+            **{f"val_{name}_gmiou": f"{v:.2f}" for name, v in each.items()},
             "seconds": f"{elapsed:.0f}",
         }
         append_log(log_path, fields, row)

@@ -183,14 +183,17 @@ def test_micro_batched_service_answers_like_the_default(client, settings):
 
     data = (EXAMPLES / "mug.ply").read_bytes()
     expected = _post(client, data).json()["labels"]
-    batched = settings.model_copy(update={"max_concurrency": 4, "batch_max": 4})
+    # a 300 ms window: four requests in flight at once reach the batcher within it
+    batched = settings.model_copy(update={"max_concurrency": 4, "batch_max": 4, "batch_wait_ms": 300.0})
     with TestClient(create_app(batched)) as c:
+        batcher = c.app.state.service.segmenter.forward
+        before = (batcher.batches_run, batcher.clouds_run)  # the warm-up's lone clouds
         with ThreadPoolExecutor(4) as pool:
             answers = list(pool.map(lambda _: _post(c, data), range(8)))
-        batcher = c.app.state.service.segmenter.forward
+        batches, clouds = batcher.batches_run - before[0], batcher.clouds_run - before[1]
         assert all(r.status_code == 200 for r in answers)
-        assert all(r.json()["labels"] == expected for r in answers)
-        assert batcher.clouds_run >= 8 and batcher.batches_run <= batcher.clouds_run
+        assert all(r.json()["labels"] == expected for r in answers)  # the same labels as one at a time
+        assert clouds == 8 and batches < clouds, (batches, clouds)  # at least one forward joined two or more clouds
 
 
 def test_the_answer_names_the_smoothing_the_card_serves(client, settings, random_weights, tmp_path):

@@ -5,8 +5,11 @@ import threading
 import time
 
 import httpx
+import pytest
 
 from tests.conftest import EXAMPLES, soak
+
+pytestmark = pytest.mark.slow  # real server processes
 
 
 def test_sigterm_drains_in_flight_requests_and_exits_zero(random_weights):

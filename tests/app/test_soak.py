@@ -1,6 +1,10 @@
 """A shortened, bounded soak against the real server (the full run is `python bench/soak.py`)."""
 
+import pytest
+
 from tests.conftest import soak
+
+pytestmark = pytest.mark.slow  # real server processes
 
 
 def test_short_soak_is_clean_deterministic_and_flat(random_weights):

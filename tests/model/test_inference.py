@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from model.card import ModelCard
 from model.inference import Segmenter
 from model.io.pointcloud import read_labels, read_point_cloud
 from model.metrics import object_iou
@@ -50,34 +51,70 @@ def test_unknown_orientation_value_is_refused(shipped, mug):
 
 
 @pytest.mark.parametrize("orientation", ["up", "any"])
-def test_served_views_are_what_the_evaluation_measures(shipped, mug, orientation):
-    """The service and graspseg-evaluate --views must average the same views the same way."""
-    from model.evaluation.predict import predict_graspable
-    from model.geometry.neighbourhood import neighbourhood
-    from model.geometry.normalize import normalize_points, to_network_frame
-    from model.geometry.pose import candidate_frames
-    from model.geometry.views import MAX_VIEWS, served_views
+def test_views_average_the_served_maps_and_start_from_the_first(shipped, mug, orientation):
+    """``views`` > 1 averages more forward passes; the first view is the plain answer's frame."""
+    from model.geometry.views import MAX_VIEWS
 
     points, truth = mug
-    assert len(points) == shipped.points  # no resampling, so both see the same cloud
-    seg = shipped.segment(points, 4, orientation, views=4)
-    unit = normalize_points(points)[0]
-    # the frame the service meshes in: the triangulation's ties can fall differently in another
-    first = to_network_frame(unit) if orientation == "up" else candidate_frames(unit)[0][0]
-    nb = neighbourhood(first, shipped.k, shipped.method, shipped.alpha).indices
-    prior = shipped.up_prior if orientation == "any" else None
-    expected = predict_graspable(
-        shipped.network, unit[None], np.array([4]), nb[None], up_prior=prior, views=served_views(4), smoothing=shipped.smoothing
-    )[0]
-    assert seg.views == 4
-    # float32 sums run in another batch shape differ by about 1e-6 at the median, and a feature-space
-    # k-NN near-tie can move a point or two by a few thousandths (one of 2,048 by 0.0057 with run 8's
-    # weights); one view too few or too many moves 8-13% of the points by over 1e-3, some by 0.13-0.22.
-    off = np.abs(seg.probability - expected)
-    assert np.mean(off > 1e-3) <= 0.005 and off.max() < 0.05, (np.mean(off > 1e-3), off.max())
-    assert object_iou(seg.labels, truth).mean > 0.85 or orientation == "any"
+    one = shipped.segment(points, 4, orientation)
+    four = shipped.segment(points, 4, orientation, views=4)
+    assert four.views == 4 and one.views == 1
+    moved = np.abs(four.probability - one.probability)
+    assert moved.max() > 1e-3  # more views change the probabilities...
+    assert np.mean(four.labels == one.labels) > 0.97  # ...but not what the object is
+    assert object_iou(four.labels, truth).mean > 0.85
     with pytest.raises(ValueError, match="views"):
         shipped.segment(points, 4, views=MAX_VIEWS + 1)
+
+
+def test_the_evaluation_scores_exactly_what_the_service_answers(shipped, mug, knife):
+    """graspseg-evaluate and POST /segment run the same Segmenter: identical labels per point."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+    from model.data.dataset import Split
+    from model.evaluation.evaluate import served_probabilities
+
+    split = Split(
+        points=np.stack([mug[0], knife[0]]).astype(np.float32),
+        labels=np.stack([mug[1], knife[1]]).astype(np.uint8),
+        class_ids=np.array([4, 3], dtype=np.uint8),
+        seeds=np.zeros(2, dtype=np.int64),
+        scales=np.ones(2, dtype=np.float32),
+        params=[{}, {}],
+    )
+    evaluated = served_probabilities(shipped, split) > 0.5
+    with TestClient(create_app(Settings(weights=DEFAULT_WEIGHTS, torch_threads=2))) as client:
+        files = {"file": ("mug.ply", (EXAMPLES / "mug.ply").read_bytes())}
+        mug_answer = client.post("/segment", data={"class_id": "mug"}, files=files).json()
+        files = {"file": ("knife.npy", (EXAMPLES / "knife.npy").read_bytes())}
+        knife_answer = client.post("/segment", data={"class_id": "knife"}, files=files).json()
+    assert mug_answer["labels"] == evaluated[0].astype(int).tolist()
+    assert knife_answer["labels"] == evaluated[1].astype(int).tolist()
+
+
+def test_a_changed_card_value_changes_what_is_served(shipped, mug):
+    """Settings come from the card, not code constants: the pose rule's weight and the
+    neighbourhood method the card records are the ones the segmenter uses."""
+    card = shipped.card.model_copy(deep=True)
+    card.pose.likelihood_weight = 1e-6
+    assert Segmenter(shipped.network, card).up_prior.weight == 1e-6
+    assert shipped.up_prior.weight == shipped.card.pose.likelihood_weight
+    # candidate 0 has the prior, candidate 4 the confidence: the weight decides between them
+    probabilities = np.full((6, 64), 0.5)
+    probabilities[4] = 0.999
+    prior = Segmenter(shipped.network, card).up_prior
+    counts = np.zeros((6, 3), dtype=np.int64)
+    counts[:, 0] = 1000
+    prior = type(prior)(counts, None, 1e-6)
+    assert prior.choose(probabilities, 4) == 0
+    assert type(prior)(counts, None, 300.0).choose(probabilities, 4) == 4
+    knn = shipped.card.model_copy(deep=True)
+    knn.neighbourhood.method = "knn"
+    answer = Segmenter(shipped.network, knn).segment(mug[0], 4)
+    assert answer.neighbourhood == "knn"
+    assert not np.allclose(answer.probability, shipped.segment(mug[0], 4).probability, atol=1e-3)
 
 
 def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
@@ -88,15 +125,17 @@ def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
     from model.geometry.smoothing import MeshSmoothing
 
     points, truth = mug
-    card = {key: value for key, value in shipped.card.items() if key != "postprocess"}
+    card = shipped.card.model_copy(update={"postprocess": None})
     alone = Segmenter(shipped.network, card)
     assert alone.smoothing is None
     raw = alone.segment(points, 4)
     assert raw.smoothing is None
     rule = MeshSmoothing(k=10, blend=0.5, rounds=2)
-    smoothed = Segmenter(shipped.network, {**card, "postprocess": {"smoothing": rule.as_card()}}).segment(points, 4)
+    with_rule = ModelCard.parse({**card.as_dict(), "postprocess": {"smoothing": rule.as_card()}})
+    smoothed = Segmenter(shipped.network, with_rule).segment(points, 4)
     assert smoothed.smoothing == rule
-    nb = neighbourhood(to_network_frame(normalize_points(points)[0]), shipped.k, shipped.method, shipped.alpha).indices
+    unit = normalize_points(points, np.float64)[0]  # as the service normalises
+    nb = neighbourhood(to_network_frame(unit), shipped.k, shipped.method, shipped.alpha).indices
     np.testing.assert_allclose(smoothed.probability, rule.apply(raw.probability, nb), atol=1e-5)
     assert not np.allclose(smoothed.probability, raw.probability, atol=1e-3)
     assert object_iou(smoothed.labels, truth).mean > 0.85
@@ -106,3 +145,25 @@ def test_the_service_finds_the_pose_with_the_share_rule(shipped):
     """orientation=any passes over candidates whose graspable share is outside the class's training
     range (docs/pose.md): the rule validation chose, which also mended real knives."""
     assert shipped.up_prior.share_range is not None and shipped.up_prior.share_range.shape == (6, 2)
+    mug = 4
+    low, high = shipped.up_prior.share_range[mug]
+    probabilities = np.full((6, 1000), 0.3)
+    probabilities[4] = 0.001  # the most confident, and the prior's favourite axis, but nothing graspable
+    inside = int(round(1000 * (low + high) / 2))
+    probabilities[0, :inside] = 0.9  # a believable handle share, less confidently
+    assert shipped.up_prior.choose(probabilities, mug) == 0
+    without = type(shipped.up_prior)(shipped.up_prior.rank_counts, None, shipped.up_prior.weight)
+    assert without.choose(probabilities, mug) == 4
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_units_translation_and_yaw_do_not_change_a_single_label(shipped, mug, knife, seed):
+    """A cloud in millimetres, a metre away, at any yaw, gets the labels it gets in metres at rest."""
+    from model.data.protocols import yaw_rotation
+
+    rng = np.random.default_rng(seed)
+    for points, class_id in ((mug[0], 4), (knife[0], 3)):
+        metres = points.astype(np.float64) * 0.1  # the examples are in the unit sphere
+        base = shipped.segment(metres, class_id).labels
+        moved = (metres @ yaw_rotation(rng).T + rng.uniform(-1.0, 1.0, 3)) * 1000.0
+        np.testing.assert_array_equal(shipped.segment(moved, class_id).labels, base)

@@ -1,4 +1,10 @@
-"""Knives: an extruded blade outline, an optional bolster/guard (blade side) and a handle."""
+"""Knives: an extruded blade outline, an optional bolster or guard (blade side) and a handle.
+
+A knife is first given a ``style`` (kitchen, dagger, paring, butter, steak, cleaver, long
+handle), which sets the ranges of its blade and handle: real knives differ most in how long the
+handle is against the blade, and a network that has only seen handles shorter than the blade
+puts the handle on the wrong end of a paring knife or a dagger.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,20 @@ import numpy as np
 
 from model.data.primitives import Part, extrude, superellipse
 
-TIPS = ("chef", "drop", "santoku", "cleaver", "bread")
+TIPS = ("chef", "drop", "santoku", "cleaver", "bread", "dagger", "round")
+# style: (blade length, blade width, tips, handle length as a share of the blade, guards)
+STYLES: dict[str, tuple[tuple[float, float], tuple[float, float], tuple[str, ...], tuple[float, float], tuple[str, ...]]] = {
+    "kitchen": ((0.10, 0.22), (0.02, 0.05), ("chef", "drop", "santoku", "bread"), (0.45, 0.9), ("none", "bolster", "guard")),
+    "dagger": ((0.09, 0.2), (0.02, 0.04), ("dagger",), (0.55, 0.9), ("cross", "guard")),
+    "paring": ((0.05, 0.09), (0.012, 0.022), ("chef", "drop"), (1.0, 1.6), ("none", "bolster")),
+    "butter": ((0.08, 0.12), (0.014, 0.022), ("round",), (0.7, 1.1), ("none",)),
+    "steak": ((0.09, 0.13), (0.014, 0.022), ("drop", "bread"), (0.6, 1.0), ("none", "bolster")),
+    "cleaver": ((0.12, 0.2), (0.06, 0.1), ("cleaver",), (0.55, 0.9), ("none", "bolster")),
+    "long_handle": ((0.06, 0.12), (0.014, 0.03), ("chef", "drop", "santoku"), (1.1, 1.5), ("none", "bolster", "guard")),
+}
+# how often each style is drawn: kitchen knives are the most common in kitchens and in collections
+STYLE_WEIGHTS = {"kitchen": 0.45, "dagger": 0.08, "paring": 0.08, "butter": 0.07, "steak": 0.08, "cleaver": 0.1, "long_handle": 0.14}
+HANDLES = ("oval", "round", "square", "tapered")
 
 
 def _blade_outline(p: dict) -> np.ndarray:
@@ -28,6 +47,12 @@ def _blade_outline(p: dict) -> np.ndarray:
     elif tip == "cleaver":
         spine = np.full_like(u, 0.3 * width)
         edge = np.full_like(u, -0.7 * width)
+    elif tip == "dagger":  # symmetric, double-edged, tapering straight to the point
+        half = 0.5 * width * (1.0 - u) ** 0.9 + 1e-4
+        spine, edge = half, -half
+    elif tip == "round":  # a butter knife: parallel edges ending in a round end
+        end = np.sqrt(np.clip(1.0 - np.clip((u - 0.8) / 0.2, 0, 1) ** 2, 0.0, 1.0))
+        spine, edge = 0.5 * width * end + 1e-4, -0.5 * width * end - 1e-4
     else:
         spine = np.full_like(u, 0.4 * width)
         edge = -0.4 * width * np.sqrt(np.clip(1.0 - u**8, 0.0, 1.0)) - 0.2 * width
@@ -37,38 +62,58 @@ def _blade_outline(p: dict) -> np.ndarray:
     return np.vstack([top, bottom[1:]])
 
 
+def _spine_offset(p: dict) -> float:
+    """Where the handle's centre line sits on the blade's y axis: level with the spine's side for
+    kitchen blades, on the centre line for symmetric ones."""
+    if p["tip"] in ("dagger", "round"):
+        return 0.0
+    top = 0.3 if p["tip"] == "cleaver" else 0.35
+    return top * p["blade_width"] - 0.5 * p["handle_width"]
+
+
 def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
+    style = str(rng.choice(list(STYLE_WEIGHTS), p=list(STYLE_WEIGHTS.values())))
+    length_range, width_range, tips, handle_share, guards = STYLES[style]
     p = {
-        "blade_length": float(rng.uniform(0.08, 0.22)),
-        "blade_width": float(rng.uniform(0.016, 0.05)),
+        "style": style,
+        "blade_length": float(rng.uniform(*length_range)),
+        "blade_width": float(rng.uniform(*width_range)),
         "blade_thickness": float(rng.uniform(0.0015, 0.003)),
-        "tip": str(rng.choice(TIPS)),
-        "handle_length": float(rng.uniform(0.08, 0.13)),
-        "handle_width": float(rng.uniform(0.016, 0.028)),
-        "handle_thickness": float(rng.uniform(0.011, 0.022)),
+        "tip": str(rng.choice(tips)),
+        "handle_share": float(rng.uniform(*handle_share)),
+        "handle_width": float(rng.uniform(0.014, 0.028)),
+        "handle_thickness": float(rng.uniform(0.009, 0.022)),
+        "handle_shape": str(rng.choice(HANDLES)),
         "handle_roundness": float(rng.uniform(2.5, 8.0)),
-        "guard": str(rng.choice(("none", "bolster", "guard"))),
+        "guard": str(rng.choice(guards)),
     }
-    if p["tip"] == "cleaver":
-        p["blade_width"] = max(p["blade_width"], 0.04)
+    p["handle_length"] = float(np.clip(p["handle_share"] * p["blade_length"], 0.06, 0.16))
+    if p["handle_shape"] == "round":
+        p["handle_roundness"] = 2.0
+        p["handle_thickness"] = p["handle_width"] * 0.9
+    elif p["handle_shape"] == "square":
+        p["handle_roundness"] = 10.0
     width = p["blade_width"]
     blade_outline = _blade_outline(p)
     # Overlap the blade into the handle slightly so the parts touch, like a real tang.
     blade_outline[:, 0] -= 0.002
     parts = [Part(extrude(blade_outline, p["blade_thickness"]), 0)]
-    handle_y = 0.35 * width - 0.5 * p["handle_width"]
-    if p["tip"] in ("cleaver",):
-        handle_y = 0.3 * width - 0.5 * p["handle_width"]
+    handle_y = _spine_offset(p)
     guard_len = 0.0
     if p["guard"] != "none":
-        guard_len = 0.012 if p["guard"] == "bolster" else 0.006
-        guard_h = p["handle_width"] * (1.05 if p["guard"] == "bolster" else 1.6)
-        outline = superellipse(guard_len, guard_h, 6.0, 32) + [-guard_len / 2, handle_y]
+        guard_len = {"bolster": 0.012, "guard": 0.006, "cross": 0.007}[p["guard"]]
+        height = {"bolster": 1.05, "guard": 1.6}.get(p["guard"], 0.0) * p["handle_width"]
+        if p["guard"] == "cross":  # a cross-guard reaches well past blade and handle on both sides
+            height = max(width, p["handle_width"]) * 2.6
+        outline = superellipse(guard_len, height, 6.0, 32) + [-guard_len / 2, handle_y]
         parts.append(Part(extrude(outline, p["handle_thickness"] * 1.05), 0))
     outline = superellipse(p["handle_length"], p["handle_width"], p["handle_roundness"], 64)
     outline[:, 0] -= p["handle_length"] / 2 + guard_len
+    along = (outline[:, 0] + guard_len) / -p["handle_length"]  # 0 at the guard, 1 at the butt
+    if p["handle_shape"] == "tapered":  # narrower (or wider) towards the butt
+        outline[:, 1] *= 1.0 + (float(rng.uniform(0.65, 1.25)) - 1.0) * along
     # A gentle belly along the handle, as most kitchen knives have.
-    belly = 0.08 * p["handle_width"] * np.sin(np.pi * (outline[:, 0] + guard_len) / -p["handle_length"])
+    belly = 0.08 * p["handle_width"] * np.sin(np.pi * along)
     outline[:, 1] += handle_y + np.where(outline[:, 1] < 0, -belly, 0.0)
     parts.append(Part(extrude(outline, p["handle_thickness"]), 1))
     return parts, p

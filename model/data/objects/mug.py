@@ -1,4 +1,9 @@
-"""Mugs: a hollow revolved body (wall thickness, open top) and a swept handle (graspable)."""
+"""Mugs: a hollow revolved body (wall thickness, open top) and a swept handle (graspable).
+
+A ``style`` (mug, teacup, stein) sets the body's proportions first: a teacup is short and wide
+with a small handle near the rim, a stein tall with a long handle, and the handle's size against
+the body is what the network has to find.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,13 @@ import numpy as np
 from model.data.primitives import Part, revolve, tube
 
 PROFILES = ("straight", "conical", "barrel", "tulip")
-HANDLES = ("c", "d", "ear")
+HANDLES = ("c", "d", "ear", "angular")
+# style: (height, radius, wall, handle reach) ranges in metres, and how often it is drawn
+STYLES = {
+    "mug": ((0.08, 0.12), (0.034, 0.05), (0.003, 0.007), (0.012, 0.038), 0.6),
+    "teacup": ((0.05, 0.075), (0.035, 0.052), (0.002, 0.004), (0.01, 0.022), 0.2),
+    "stein": ((0.12, 0.17), (0.035, 0.05), (0.004, 0.008), (0.02, 0.04), 0.2),
+}
 
 
 def _wall_radius(z: np.ndarray, p: dict) -> np.ndarray:
@@ -23,16 +34,19 @@ def _wall_radius(z: np.ndarray, p: dict) -> np.ndarray:
 
 
 def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
+    style = str(rng.choice(list(STYLES), p=[s[-1] for s in STYLES.values()]))
+    heights, radii, walls, reaches, _ = STYLES[style]
     p = {
-        "height": float(rng.uniform(0.08, 0.12)),
-        "radius": float(rng.uniform(0.034, 0.05)),
+        "style": style,
+        "height": float(rng.uniform(*heights)),
+        "radius": float(rng.uniform(*radii)),
         "profile": str(rng.choice(PROFILES)),
-        "taper": float(rng.uniform(0.85, 1.25)),
-        "wall": float(rng.uniform(0.003, 0.007)),
+        "taper": float(rng.uniform(1.0, 1.35) if style == "teacup" else rng.uniform(0.85, 1.25)),
+        "wall": float(rng.uniform(*walls)),
         "handle_shape": str(rng.choice(HANDLES)),
         "handle_span": float(rng.uniform(0.45, 0.8)),
-        "handle_centre": float(rng.uniform(0.42, 0.58)),
-        "handle_reach": float(rng.uniform(0.018, 0.038)),
+        "handle_centre": float(rng.uniform(0.5, 0.65) if style == "teacup" else rng.uniform(0.42, 0.58)),
+        "handle_reach": float(rng.uniform(*reaches)),
         "handle_radius": float(rng.uniform(0.004, 0.008)),
         "handle_flatten": float(rng.uniform(0.5, 1.0)),
     }
@@ -58,7 +72,7 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
     if p["handle_shape"] == "ear":
         span *= 0.7
     theta = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 28)
-    exponent = {"c": 2.0, "d": 5.0, "ear": 1.6}[p["handle_shape"]]
+    exponent = {"c": 2.0, "d": 5.0, "ear": 1.6, "angular": 12.0}[p["handle_shape"]]
     c, s = np.cos(theta), np.sin(theta)
     reach = p["handle_reach"] * np.abs(c) ** (2.0 / exponent)
     z = zc + 0.5 * span * np.sign(s) * np.abs(s) ** (2.0 / exponent)

@@ -105,3 +105,26 @@ def test_every_class_is_joined_into_one_outer_surface():
     for class_id in range(len(CLASSES)):
         for seed in range(10):
             assert combine(build_parts(class_id, seed)[0]).joined, (CLASSES[class_id].name, seed)
+
+
+@pytest.mark.parametrize("name", ["bottle", "knife", "mug"])
+def test_every_sub_type_builds_a_joined_outer_surface_with_both_parts(name):
+    """Each style is drawn within a few dozen seeds, joins into one outer surface and samples both
+    parts; its handle (or cap) share stays inside what real objects of the kind show."""
+    from model.classes import resolve_class
+    from model.data.objects import bottle, knife, mug
+
+    cls = resolve_class(name).id
+    styles = {"bottle": bottle.STYLES, "knife": knife.STYLES, "mug": mug.STYLES}[name]
+    found: dict[str, int] = {}
+    for seed in range(400):
+        found.setdefault(build_parts(cls, seed)[1]["style"], seed)
+        if len(found) == len(styles):
+            break
+    assert set(found) == set(styles)
+    for style, seed in found.items():
+        shape = sample_shape(cls, seed)
+        assert shape.joined, (name, style, seed)
+        assert set(np.unique(shape.labels)) == {0, 1}, (name, style)
+        assert 0.01 < shape.labels.mean() < 0.9, (name, style, shape.labels.mean())
+        assert 0.04 < combine(build_parts(cls, seed)[0]).mesh.extents.max() < 0.4

@@ -61,7 +61,7 @@ def test_report_end_to_end(tiny, random_weights):
     realdata = tiny / "realdata"
     _fake_realdata(realdata)
     out = tiny / "reports"
-    report = run_report(_config(tiny, random_weights), tiny / "data", out, realdata, per_class=2, points=128, figure_objects=1)
+    report = run_report(_config(tiny, random_weights), tiny / "data", out, realdata, per_class=2, figure_objects=1)
     text = report.read_text()
     for needle in ("## Table 1", "### test_so3", "### test_partial_view", "## Real objects", "One-way ANOVA", "Dunnett", "87.22"):
         assert needle in text
@@ -74,15 +74,13 @@ def test_report_end_to_end(tiny, random_weights):
     sha = random_weights.with_suffix(".json").read_text().split('"sha256": "')[-1][:16]
     assert sha in text
     assert "scores reused from the cache" not in text
-    again = run_report(_config(tiny, random_weights), tiny / "data", out, realdata, per_class=2, points=128, figure_objects=1).read_text()
+    again = run_report(_config(tiny, random_weights), tiny / "data", out, realdata, per_class=2, figure_objects=1).read_text()
     assert again.count("scores reused from the cache") == 3
     assert again[again.index("## Table 1") : again.index("## Robustness")] == table
 
 
 def test_report_without_realdata_says_so(tiny, random_weights):
-    report = run_report(
-        _config(tiny, random_weights), tiny / "data", tiny / "r2", tiny / "absent", per_class=1, points=64, figure_objects=1
-    )
+    report = run_report(_config(tiny, random_weights), tiny / "data", tiny / "r2", tiny / "absent", per_class=1, figure_objects=1)
     assert "Skipped: `../shared/realdata` does not exist" in report.read_text()
 
 

@@ -6,7 +6,7 @@ from model.training.config import ConfigError, check_config, load_config
 from tests.model.training.test_train import TINY
 
 REPO = Path(__file__).resolve().parents[3]
-TRAINING_CONFIGS = sorted((REPO / "configs").glob("partseg_*.toml"))
+TRAINING_CONFIGS = [p for p in sorted((REPO / "configs").glob("*.toml")) if p.name not in ("base.toml", "report_benchmark.toml")]
 
 
 def write(tmp_path: Path, text: str) -> Path:
@@ -62,3 +62,19 @@ def test_every_problem_is_listed_at_once():
 def test_a_file_that_is_not_toml_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_config(write(tmp_path, "name = \n"))
+
+
+def test_a_config_states_only_what_differs_from_its_base(tmp_path):
+    (tmp_path / "base.toml").write_text(TINY)
+    child = tmp_path / "child.toml"
+    child.write_text('extends = "base.toml"\nname = "child"\nlr = 0.0005\n[augmentation]\njitter = 0.0\n')
+    config = load_config(child)
+    base = load_config(tmp_path / "base.toml")
+    assert config["name"] == "child" and config["lr"] == 0.0005
+    assert config["augmentation"]["jitter"] == 0.0  # tables merge key by key...
+    assert config["augmentation"]["rotation"] == base["augmentation"]["rotation"]  # ...keeping the base's other keys
+    assert config["phases"] == base["phases"]
+    loop = tmp_path / "loop.toml"
+    loop.write_text('extends = "loop.toml"\nname = "loop"\n')
+    with pytest.raises(ConfigError, match="extends itself"):
+        load_config(loop)

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 import torch
 
+from model.data.cache import cached_resampled, cached_subsets
 from model.data.dataset import build_dataset, load_split
 from model.network.dgcnn import DGCNNPartSeg, class_part_scores
 from model.training.config import load_config
-from model.training.data import batches, cached_resampled, cached_subsets, epoch_order
+from model.training.data import batches, epoch_order
 from model.training.loss import class_loss_weights, weighted_part_loss
 from model.training.train import append_log, train
 

@@ -1,0 +1,75 @@
+"""The weights card as a typed object: what the served recipe reads, checked once at load.
+
+The card is written by ``graspseg-export`` beside the TorchScript file. The service and the
+evaluation both build their ``Segmenter`` from this object, so every setting the card records
+(neighbourhood, pose prior and its weight, smoothing) is the one used, and a card that lacks one
+or spells it wrong is refused at start-up, not at the first request.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+
+class CardError(ValueError):
+    """A weights card that cannot be served as written; the message names the field."""
+
+
+class NeighbourhoodCard(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    method: Literal["knn", "mesh"]
+    alpha: float = Field(2.0, gt=0)
+
+
+class PoseCard(BaseModel):
+    """The up-axis prior for ``orientation=any`` (``model.geometry.pose``)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    up_rank_counts: dict[str, list[int]]
+    graspable_share_range: dict[str, list[float]] | None = None
+    likelihood_weight: float = Field(gt=0)
+
+
+class SmoothingCard(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    k: int = Field(ge=1)
+    blend: float = Field(ge=0, le=1)
+    rounds: int = Field(ge=1)
+
+
+class PostprocessCard(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    smoothing: SmoothingCard | None = None
+
+
+class ModelCard(BaseModel):
+    """The fields serving reads; everything else the card holds (training, metrics) is kept."""
+
+    model_config = ConfigDict(extra="allow")
+
+    name: str
+    version: str
+    sha256: str = Field(pattern=r"^[0-9a-f]{64}$")
+    points: int = Field(ge=16)
+    k: int = Field(ge=1)
+    neighbourhood: NeighbourhoodCard
+    pose: PoseCard | None = None
+    postprocess: PostprocessCard | None = None
+
+    @classmethod
+    def parse(cls, data: dict, source: str = "the weights card") -> ModelCard:
+        try:
+            return cls.model_validate(data)
+        except ValidationError as error:
+            problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+            raise CardError(f"{source} cannot be served: {problems}. Re-export the weights with graspseg-export") from None
+
+    def as_dict(self) -> dict:
+        """The whole card, as JSON-ready data (the service's ``/model`` answer)."""
+        return self.model_dump(mode="json", exclude_none=True)
