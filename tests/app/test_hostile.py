@@ -1,8 +1,8 @@
 """Hostile uploads, generated here: each gets its documented 4xx (or a right answer), the server
-stays ready, and the process's peak memory stays bounded."""
+stays ready, and refusing each upload takes a bounded amount of memory (traced by tracemalloc)."""
 
 import io
-import resource
+import tracemalloc
 import zipfile
 
 import numpy as np
@@ -11,7 +11,10 @@ import pytest
 from model.io.pointcloud import write_npy, write_ply
 from tests.conftest import EXAMPLES
 
-PEAK_RSS_GROWTH_LIMIT_MB = 300
+# Python and numpy memory one hostile upload may take while it is refused: six times the test
+# server's 8 MiB upload limit (the measured worst is the ZIP bomb, decompressed only up to the
+# point limit, about 31 MB; a reader that inflated it whole would take gigabytes)
+PEAK_ALLOCATED_LIMIT_MB = 48
 RNG = np.random.default_rng(0)
 CLOUD = RNG.normal(size=(500, 3)).astype(np.float32)
 
@@ -64,11 +67,6 @@ VALID_ODDITIES = {
 }
 
 
-@pytest.fixture(scope="module")
-def peak_before():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-
-
 def _post(client, data, class_id="mug", labels=None):
     files = {"file": ("upload.bin", data)}
     if labels is not None:
@@ -77,9 +75,15 @@ def _post(client, data, class_id="mug", labels=None):
 
 
 @pytest.mark.parametrize("name", list(HOSTILE))
-def test_hostile_file(client, peak_before, name):
+def test_hostile_file(client, name):
     data, status = HOSTILE[name]
-    r = _post(client, data)
+    tracemalloc.start()
+    try:
+        r = _post(client, data)
+        peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+    assert peak_mb < PEAK_ALLOCATED_LIMIT_MB, f"{name}: {peak_mb:.0f} MB allocated to refuse it"
     assert r.status_code == status, (name, r.text[:300])
     body = r.json()
     assert set(body) == {"error", "detail"} and len(body["detail"]) > 15
@@ -103,8 +107,3 @@ def test_hostile_labels(client, labels):
 def test_hostile_class_ids(client, class_id):
     r = _post(client, (EXAMPLES / "mug.ply").read_bytes(), class_id=class_id)
     assert r.status_code == 422 and r.json()["error"] == "invalid_class"
-
-
-def test_memory_stayed_bounded(client, peak_before):
-    peak_after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    assert peak_after - peak_before < PEAK_RSS_GROWTH_LIMIT_MB, f"peak RSS grew {peak_after - peak_before:.0f} MB"

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The README's API examples: start the real server, run each curl, print it with its answer
+# (long arrays cut to their first values). Paste the output into the README's API section.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PORT="${EXAMPLES_PORT:-8766}"
+BASE="http://127.0.0.1:${PORT}"
+PY="${PYTHON:-.venv/bin/python}"
+LOG="$(mktemp)"
+GRASPSEG_PORT="$PORT" "$PY" -m app >"$LOG" 2>&1 &
+SERVER=$!
+trap 'kill "$SERVER" 2>/dev/null || true; wait "$SERVER" 2>/dev/null || true' EXIT
+for _ in $(seq 1 120); do
+  curl -fsS "$BASE/readyz" >/dev/null 2>&1 && break
+  kill -0 "$SERVER" 2>/dev/null || { echo "server died:"; cat "$LOG"; exit 1; }
+  sleep 0.5
+done
+curl -s -o /dev/null -F file=@examples/mug.ply -F class_id=mug "$BASE/segment"  # one warm-up request
+
+shorten() {  # long number arrays to their first six values; long objects to their first fields
+  "$PY" -c '
+import re, sys
+text = sys.stdin.read().strip()
+text = re.sub(r"\[((?:-?[0-9.e]+,){6})[-0-9.e,]+\]", lambda m: "[" + m.group(1) + "…]", text)
+print(text if len(text) < 900 else text[:420] + " … " + text[-420:])'
+}
+run() {  # run SHOWN-COMMAND curl-args...
+  local shown="$1"; shift
+  echo "\$ $shown"
+  curl -s "$@" | shorten
+}
+run "curl -s localhost:8000/readyz" "$BASE/readyz"
+run "curl -s localhost:8000/classes" "$BASE/classes"
+run "curl -s -F file=@examples/mug.ply -F class_id=mug localhost:8000/segment" -F file=@examples/mug.ply -F class_id=mug "$BASE/segment"
+run "curl -s -F file=@examples/knife.npy -F class_id=3 -F labels=@examples/knife_labels.txt localhost:8000/segment" \
+  -F file=@examples/knife.npy -F class_id=3 -F labels=@examples/knife_labels.txt "$BASE/segment"
+run "curl -s -F file=@examples/knife.npy -F class_id=knife -F orientation=any localhost:8000/segment" \
+  -F file=@examples/knife.npy -F class_id=knife -F orientation=any "$BASE/segment"
+run "curl -s -F file=@examples/mug.ply -F class_id=cup localhost:8000/segment" -F file=@examples/mug.ply -F class_id=cup "$BASE/segment"
+echo "\$ curl -s -F file=@examples/mug.ply -F class_id=4 'localhost:8000/segment?format=ply' -o mug_segmented.ply"
