@@ -51,7 +51,7 @@ def require_key(request: Request) -> None:
 def ready_state(request: Request) -> ServiceState:
     state = state_of(request)
     if not state.ready or state.segmenter is None:
-        raise ApiError(503, "not_ready", state.load_error or "the model is still loading; retry shortly", {"Retry-After": "1"})
+        raise ApiError(503, "not_ready", "the model is still loading; retry shortly", {"Retry-After": "1"})
     return state
 
 

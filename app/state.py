@@ -18,7 +18,6 @@ class ServiceState:
     metrics: Metrics = field(default_factory=Metrics)
     segmenter: Segmenter | None = None
     ready: bool = False
-    load_error: str | None = None
     waiting: int = 0
     lock: threading.Lock = field(default_factory=threading.Lock)
     limiter: anyio.CapacityLimiter | None = None

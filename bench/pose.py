@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from latency import segment_latency
 
+from model.card import ModelCard
 from model.classes import class_names
 from model.data.cache import cached_subsets, take_subsets
 from model.data.dataset import load_split, make_variant
@@ -108,7 +109,8 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{oracle[-1].per_class[n]:.1f}" for n in names)
         + " |"
     )
-    latency = segment_latency(Segmenter(network, card), sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
+    served = Segmenter(network, ModelCard.parse(card))
+    latency = segment_latency(served, sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
     lines += [
         "",
         f"Cost on the request path (`Segmenter.segment`, 20 test clouds, median, {torch.get_num_threads()} threads): "

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from latency import segment_latency
 
+from model.card import ModelCard
 from model.data.dataset import load_split
 from model.evaluation.predict import score, split_probabilities
 from model.geometry.views import MAX_VIEWS, SERVED, VIEWS
@@ -57,7 +58,7 @@ def main(argv: list[str] | None = None) -> None:
     for names in ENSEMBLES:
         mean = np.mean([probs[n] for n in names], axis=0)
         print(row(" + ".join(names), len(names), score(mean, labels, split.class_ids)))
-    latency = segment_latency(Segmenter(network, card), split, {n: {"views": n} for n in range(1, MAX_VIEWS + 1)})
+    latency = segment_latency(Segmenter(network, ModelCard.parse(card)), split, {n: {"views": n} for n in range(1, MAX_VIEWS + 1)})
     print("\n| views (a request's `views`) | ms per request, median of 20, without HTTP |\n|---|---|")
     for n, ms in latency.items():
         print(f"| {n} | {ms:.0f} |")

@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     segmenter = Segmenter.from_file(args.weights)
     served = segmenter.smoothing.tag() if segmenter.smoothing else "none"
-    print(f"weights {args.weights} sha256 {segmenter.card['sha256']}, smoothing along the mesh: {served}")
+    print(f"weights {args.weights} sha256 {segmenter.card.sha256}, smoothing along the mesh: {served}")
     print("| class | objects | up axis | mIoU | graspable IoU | floor (nothing graspable) | graspable share called / true |")
     print("|---|---|---|---|---|---|---|")
     objects = list(iter_objects(args.root))

@@ -64,3 +64,13 @@ def test_a_malformed_smoothing_rule_is_refused_before_anything_is_loaded(text, t
     with pytest.raises(SystemExit):
         main([str(tmp_path / "missing.pt"), "--smoothing", text])
     assert "K,BLEND,ROUNDS" in capsys.readouterr().err
+
+
+def test_a_card_that_is_not_json_is_refused_with_its_path(tmp_path):
+    from model.weights import WeightsError, load_torchscript
+
+    weights = tmp_path / "w.pt"
+    weights.write_bytes(b"x")
+    weights.with_suffix(".json").write_text("{not json")
+    with pytest.raises(WeightsError, match="w.json is not valid JSON"):
+        load_torchscript(weights)
