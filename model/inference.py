@@ -120,8 +120,11 @@ class Segmenter:
         if self.smoothing is not None:
             prob_sampled = self.smoothing.apply(prob_sampled, nb.indices)
         t3 = time.perf_counter()
-        if len(points) == self.points and np.array_equal(idx, np.arange(self.points)):
-            prob = prob_sampled
+        if len(points) <= self.points:
+            # every received point is itself among the first len(points) sampled (repeats come after
+            # them): a nearest-point search would tie it with its own repeats and break the tie by
+            # the k-d tree's layout, which depends on the frame the cloud was sent in
+            prob = prob_sampled[: len(points)]
         else:
             prob = prob_sampled[nearest_sampled(points, sampled)]
         t4 = time.perf_counter()

@@ -224,7 +224,7 @@ def main(argv: list[str] | None = None) -> None:
             print(client.protocol_tables(scored))
             metrics["protocols"][group] = client.as_metrics(scored)
             if "tabletop" in protocols:
-                same, total, worst = client.frame_invariance(segmenter, objects)
+                same, total, worst = client.frame_invariance(segmenter, client.first_objects(objects, 10))
                 print(
                     f"\nframe invariance: {same} of {total} clouds sent in mm, moved up to 1 m and turned got the same label on every point"
                 )

@@ -126,9 +126,10 @@ def as_metrics(results: dict[str, ProtocolScores]) -> dict:
 def frame_invariance(
     segmenter: Segmenter, objects: Sequence[LabelledObject], turns: int = 3, seed: int = PROTOCOL_SEED
 ) -> tuple[int, int, float]:
-    """How many of the objects, sent again in millimetres, translated by up to a metre and at a
-    random yaw, get the same label on every point as sent in metres at rest: (identical clouds,
-    clouds sent, worst share of points with the same label)."""
+    """How many of the objects (the evaluation sends the first ten of each class), sent again in
+    millimetres, translated by up to a metre and at a random yaw, get the same label on every
+    point as sent in metres at rest: (identical clouds, clouds sent, worst share of points with
+    the same label)."""
     rng = np.random.default_rng([seed, 99])
     same = total = 0
     worst = 1.0

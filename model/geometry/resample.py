@@ -2,7 +2,8 @@
 
 Uploads have any size; the network wants 2,048 points. A uniform random subset (fixed seed)
 keeps the upload's density, as the area-uniform training samples have, and makes the same
-upload give the same answer; each received point then takes its nearest sampled point's label.
+upload give the same answer. A received point that was sampled keeps its own label (a smaller
+upload is sampled whole, then repeated); any other takes its nearest sampled point's label.
 """
 
 from __future__ import annotations

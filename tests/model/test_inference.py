@@ -162,8 +162,11 @@ def test_units_translation_and_yaw_do_not_change_a_single_label(shipped, mug, kn
     from model.data.protocols import yaw_rotation
 
     rng = np.random.default_rng(seed)
-    for points, class_id in ((mug[0], 4), (knife[0], 3)):
+    # a sparse upload too: the service repeats its points up to 2,048, and each must keep its own label
+    for points, class_id in ((mug[0], 4), (knife[0], 3), (knife[0][::4], 3)):
         metres = points.astype(np.float64) * 0.1  # the examples are in the unit sphere
-        base = shipped.segment(metres, class_id).labels
+        base = shipped.segment(metres, class_id)
         moved = (metres @ yaw_rotation(rng).T + rng.uniform(-1.0, 1.0, 3)) * 1000.0
-        np.testing.assert_array_equal(shipped.segment(moved, class_id).labels, base)
+        answer = shipped.segment(moved, class_id)
+        np.testing.assert_array_equal(answer.labels, base.labels)
+        np.testing.assert_allclose(answer.probability, base.probability, atol=1e-6)  # float32 rounding only
