@@ -3,18 +3,10 @@
 # (long arrays cut to their first values). Paste the output into the README's API section.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PORT="${EXAMPLES_PORT:-8766}"
-BASE="http://127.0.0.1:${PORT}"
 PY="${PYTHON:-.venv/bin/python}"
-LOG="$(mktemp)"
-GRASPSEG_PORT="$PORT" "$PY" -m app >"$LOG" 2>&1 &
-SERVER=$!
-trap 'kill "$SERVER" 2>/dev/null || true; wait "$SERVER" 2>/dev/null || true' EXIT
-for _ in $(seq 1 120); do
-  curl -fsS "$BASE/readyz" >/dev/null 2>&1 && break
-  kill -0 "$SERVER" 2>/dev/null || { echo "server died:"; cat "$LOG"; exit 1; }
-  sleep 0.5
-done
+# shellcheck source=scripts/server.sh
+source scripts/server.sh
+start_server "${EXAMPLES_PORT:-8766}"
 curl -s -o /dev/null -F file=@examples/mug.ply -F class_id=mug "$BASE/segment"  # one warm-up request
 
 shorten() {  # long number arrays to their first six values; long objects to their first fields

@@ -2,21 +2,12 @@
 # Start the real server with uvicorn and exercise it with curl, as a user or a probe would.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PORT="${SMOKE_PORT:-8765}"
-BASE="http://127.0.0.1:${PORT}"
 PY="${PYTHON:-.venv/bin/python}"
-LOG="$(mktemp)"
 TMP="$(mktemp -d)"
-GRASPSEG_PORT="$PORT" "$PY" -m app >"$LOG" 2>&1 &
-SERVER=$!
-cleanup() { kill "$SERVER" 2>/dev/null || true; wait "$SERVER" 2>/dev/null || true; rm -rf "$TMP"; }
-trap cleanup EXIT
-
-for _ in $(seq 1 120); do
-  curl -fsS "$BASE/readyz" >/dev/null 2>&1 && break
-  kill -0 "$SERVER" 2>/dev/null || { echo "server died:"; cat "$LOG"; exit 1; }
-  sleep 0.5
-done
+EXTRA_CLEANUP="rm -rf $TMP"
+# shellcheck source=scripts/server.sh
+source scripts/server.sh
+start_server "${SMOKE_PORT:-8765}"
 
 fail() { echo "FAIL: $*"; cat "$LOG"; exit 1; }
 check() {  # check NAME EXPECTED_STATUS curl-args...
