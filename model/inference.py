@@ -75,9 +75,9 @@ class Segmenter:
         self.k = card.k
         self.method = card.neighbourhood.method
         self.alpha = card.neighbourhood.alpha
-        self.up_prior = UpPrior.from_card(card.as_dict())
-        rule = card.postprocess.smoothing if card.postprocess else None
-        self.smoothing = None if rule is None else MeshSmoothing(rule.k, rule.blend, rule.rounds)
+        recorded = card.as_dict()  # the rules read their own sections, as the card checked them
+        self.up_prior = UpPrior.from_card(recorded)
+        self.smoothing = MeshSmoothing.from_card(recorded)
 
     @classmethod
     def from_file(cls, weights: Path, forward: Callable[[Network], Network] | None = None) -> Segmenter:

@@ -23,7 +23,7 @@ from model.data.dataset import VARIANTS, Split, load_split
 from model.data.protocols import PROTOCOLS
 from model.geometry.views import MAX_VIEWS
 from model.inference import Segmenter
-from model.metrics import SegmentationScores, object_iou, summarize
+from model.metrics import SegmentationScores, object_ious, summarize
 
 EVAL_SETS = ("test", *[f"test_{v}" for v in VARIANTS])
 # the SO(3) set again, with the pose taken as unknown and found (the service's orientation=any)
@@ -56,7 +56,7 @@ def served_scores(
         with np.load(path) as z:
             return summarize(z["per_object"], z["class_ids"]), True
     probs = served_probabilities(segmenter, split, orientation, views, desc=name)
-    per_object = np.array([object_iou(p > 0.5, t).mean for p, t in zip(probs, split.labels, strict=True)])
+    per_object = object_ious(probs > 0.5, split.labels)
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez(path, per_object=per_object, class_ids=split.class_ids)
