@@ -1,9 +1,14 @@
 """Knives: an extruded blade outline, an optional bolster or guard (blade side) and a handle.
 
 A knife is first given a ``style`` (kitchen, dagger, paring, butter, steak, cleaver, long
-handle), which sets the ranges of its blade and handle: real knives differ most in how long the
-handle is against the blade, and a network that has only seen handles shorter than the blade
+handle, table), which sets the ranges of its blade and handle: real knives differ most in how long
+the handle is against the blade, and a network that has only seen handles shorter than the blade
 puts the handle on the wrong end of a paring knife or a dagger.
+
+Real knives also have handles as wide and as flat as their blades (one-piece table knives, thin
+scales on a full tang; in a coarse voxel map the handle is then no thicker than the blade), so the
+handle's width is often drawn relative to the blade's and some handles are flat slabs: a network
+that has only seen thick handles reads thickness as "handle" and finds no handle on those.
 """
 
 from __future__ import annotations
@@ -22,10 +27,15 @@ STYLES: dict[str, tuple[tuple[float, float], tuple[float, float], tuple[str, ...
     "steak": ((0.09, 0.13), (0.014, 0.022), ("drop", "bread"), (0.6, 1.0), ("none", "bolster")),
     "cleaver": ((0.12, 0.2), (0.06, 0.1), ("cleaver",), (0.55, 0.9), ("none", "bolster")),
     "long_handle": ((0.06, 0.12), (0.014, 0.03), ("chef", "drop", "santoku"), (1.1, 1.5), ("none", "bolster", "guard")),
+    "table": ((0.08, 0.12), (0.014, 0.024), ("round", "drop"), (0.9, 1.3), ("none",)),
 }
 # how often each style is drawn: kitchen knives are the most common in kitchens and in collections
-STYLE_WEIGHTS = {"kitchen": 0.45, "dagger": 0.08, "paring": 0.08, "butter": 0.07, "steak": 0.08, "cleaver": 0.1, "long_handle": 0.14}
+STYLE_WEIGHTS = {"kitchen": 0.38, "dagger": 0.08, "paring": 0.08, "butter": 0.06, "steak": 0.08, "cleaver": 0.08, "long_handle": 0.12, "table": 0.12}
 HANDLES = ("oval", "round", "square", "tapered")
+# share of knives (other than table knives, whose handles are always flat) whose handle width is
+# drawn relative to the blade's, and share whose handle is a flat slab
+RELATIVE_WIDTH_SHARE = 0.5
+FLAT_HANDLE_SHARE = 0.2
 
 
 def _blade_outline(p: dict) -> np.ndarray:
@@ -88,6 +98,14 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
         "guard": str(rng.choice(guards)),
     }
     p["handle_length"] = float(np.clip(p["handle_share"] * p["blade_length"], 0.06, 0.16))
+    # Flat and relative-width handles are drawn for every style, table knives always have both.
+    relative_width, flat = rng.uniform(size=2) < (RELATIVE_WIDTH_SHARE, FLAT_HANDLE_SHARE)
+    if style == "table" or relative_width:
+        p["handle_width"] = float(np.clip(p["blade_width"] * rng.uniform(0.55, 1.5), 0.01, 0.04))
+    if style == "table" or flat:
+        p["handle_shape"] = "flat"
+        p["handle_thickness"] = float(rng.uniform(1.5, 4.0) * p["blade_thickness"])
+        p["handle_roundness"] = float(rng.uniform(3.0, 6.0))
     if p["handle_shape"] == "round":
         p["handle_roundness"] = 2.0
         p["handle_thickness"] = p["handle_width"] * 0.9
