@@ -8,7 +8,7 @@ import signal
 import uvicorn
 
 from app.settings import Settings
-from model.allocator import limit_malloc_arenas
+from model.allocator import keep_freed_memory, limit_malloc_arenas
 
 
 def _drained(signum: int, frame: object) -> None:
@@ -17,6 +17,7 @@ def _drained(signum: int, frame: object) -> None:
 
 def main() -> None:
     settings = Settings()
+    keep_freed_memory(False)  # a server that keeps its peak heap fragments it: see model/allocator.py
     if not limit_malloc_arenas(settings.malloc_arenas):
         logging.getLogger("graspseg").warning("could not cap malloc arenas: memory may grow under concurrent load")
     # uvicorn stops accepting on SIGTERM / SIGINT, finishes requests in flight (up to the

@@ -20,7 +20,8 @@ import sys
 CHILD = r"""
 import json, resource, statistics, sys, time
 import numpy as np, torch
-import model
+from model.allocator import keep_freed_memory
+kept = keep_freed_memory(True)
 from model.network.dgcnn import DGCNNPartSeg
 from model.inference import Segmenter
 from model.classes import resolve_class
@@ -44,7 +45,7 @@ cloud = np.random.default_rng(0).normal(size=(points, 3)).astype(np.float32)
 served = []
 for _ in range(6):
     t0 = time.perf_counter(); seg.segment(cloud, resolve_class("mug").id); served.append(time.perf_counter() - t0)
-print(json.dumps({"kept": model.KEPT_FREED_MEMORY, "step_s": statistics.median(times[1:]), "minor_faults": faults,
+print(json.dumps({"kept": kept, "step_s": statistics.median(times[1:]), "minor_faults": faults,
                   "request_ms": 1000 * statistics.median(served[1:])}))
 """
 

@@ -2,6 +2,7 @@
 
     python bench/soak.py --seconds 180 --concurrency 16        # starts its own server
     python bench/soak.py --url http://127.0.0.1:8000 --seconds 60
+    python bench/soak.py --mixed --seconds 1800 --concurrency 8  # 2,048 to 50,000 points, a fifth bad
 
 Checks: no crash, no 5xx, every good answer identical to the same input's answer at rest
 (determinism under concurrency), every bad upload its documented 4xx, and the server's memory
@@ -49,6 +50,26 @@ def uploads() -> tuple[dict[str, tuple[bytes, str]], dict[str, tuple[bytes, str,
     return good, bad
 
 
+MIXED_SIZES = (2048, 5000, 20000, 50000)
+MIXED_BAD_SHARE = 0.2
+
+
+def mixed_uploads() -> dict[str, tuple[bytes, str]]:
+    """Clouds of the sizes robots send, from 2,048 to 50,000 points: the example mug, repeated
+    with 0.5 mm of noise per copy, as ``.npy`` (the sizes are what stress the allocator)."""
+    from model.io.pointcloud import read_point_cloud
+
+    mug = read_point_cloud((ROOT / "examples" / "mug.ply").read_bytes(), "mug.ply").points
+    rng = np.random.default_rng(1)
+    good = {}
+    for size in MIXED_SIZES:
+        cloud = mug[rng.integers(0, len(mug), size)] + rng.normal(0, 5e-4, (size, 3)).astype(np.float32)
+        buf = io.BytesIO()
+        np.save(buf, cloud.astype(np.float32))
+        good[f"mug_{size}.npy"] = (buf.getvalue(), "mug")
+    return good
+
+
 def rss_kb(pid: int, field: str = "VmRSS") -> int:
     """A memory figure of a process from /proc in kB: VmRSS (now) or VmHWM (peak)."""
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -88,13 +109,25 @@ def rss_trend(samples: list[tuple[float, float]]) -> dict:
 
 
 def run_soak(
-    base: str, seconds: float, concurrency: int, max_requests: int, server_pid: int | None = None, warmup_seconds: float = 5.0
+    base: str,
+    seconds: float,
+    concurrency: int,
+    max_requests: int,
+    server_pid: int | None = None,
+    warmup_seconds: float = 5.0,
+    mixed: bool = False,
 ) -> dict:
-    """Warm up at full concurrency (thread pools and allocator caches fill), then measure."""
+    """Warm up at full concurrency (thread pools and allocator caches fill), then measure.
+
+    ``mixed``: the good uploads are clouds of 2,048 to 50,000 points and a fifth of all requests
+    are bad files; otherwise the examples and a blob, with bad files as often as each good one."""
     good, bad = uploads()
+    bad_share = None
+    if mixed:
+        good, bad_share = mixed_uploads(), MIXED_BAD_SHARE
     with httpx.Client() as client:
         reference = {name: _post(client, base, data, cls).json()["labels"] for name, (data, cls) in good.items()}
-    _phase(base, warmup_seconds, concurrency, max_requests, good, bad, reference)
+    _phase(base, warmup_seconds, concurrency, max_requests, good, bad, reference, bad_share)
     samples: list[tuple[float, float]] = []
     done = threading.Event()
 
@@ -106,15 +139,18 @@ def run_soak(
 
     sampler = threading.Thread(target=sample_rss, daemon=True)
     sampler.start()
-    report = _phase(base, seconds, concurrency, max_requests, good, bad, reference)
+    report = _phase(base, seconds, concurrency, max_requests, good, bad, reference, bad_share)
     done.set()
     sampler.join()
     report.update(rss_trend(samples))
     report["warmup_seconds"] = warmup_seconds
+    report["uploads"] = "mixed" if mixed else "examples"
     return report
 
 
-def _phase(base: str, seconds: float, concurrency: int, max_requests: int, good: dict, bad: dict, reference: dict) -> dict:
+def _phase(
+    base: str, seconds: float, concurrency: int, max_requests: int, good: dict, bad: dict, reference: dict, bad_share: float | None
+) -> dict:
     counts = {"requests": 0, "good": 0, "bad": 0, "mismatched": 0, "unexpected_status": 0, "server_errors": 0}
     problems: list[str] = []
     lock = threading.Lock()
@@ -129,7 +165,12 @@ def _phase(base: str, seconds: float, concurrency: int, max_requests: int, good:
                     if counts["requests"] >= max_requests:
                         return
                     counts["requests"] += 1
-                kind, name = names[int(rng.integers(len(names)))]
+                if bad_share is None:
+                    kind, name = names[int(rng.integers(len(names)))]
+                elif rng.random() < bad_share:
+                    kind, name = "bad", list(bad)[int(rng.integers(len(bad)))]
+                else:
+                    kind, name = "good", list(good)[int(rng.integers(len(good)))]
                 if kind == "good":
                     data, cls = good[name]
                     r = _post(client, base, data, cls)
@@ -202,16 +243,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=180)
     parser.add_argument("--concurrency", type=int, default=16)
     parser.add_argument("--max-requests", type=int, default=100_000)
+    parser.add_argument("--mixed", action="store_true", help="clouds of 2,048 to 50,000 points, a fifth of requests bad files")
+    parser.add_argument("--env", action="append", default=[], metavar="NAME=VALUE", help="a setting for the server it starts")
     args = parser.parse_args(argv)
     proc = None
     if args.url:
         base, pid = args.url.rstrip("/"), None
     else:
         port = free_port()
-        proc = start_server(args.weights, port)
+        proc = start_server(args.weights, port, dict(item.split("=", 1) for item in args.env))
         base, pid = f"http://127.0.0.1:{port}", proc.pid
     try:
-        report = run_soak(base, args.seconds, args.concurrency, args.max_requests, pid)
+        report = run_soak(base, args.seconds, args.concurrency, args.max_requests, pid, mixed=args.mixed)
     finally:
         if proc is not None:
             proc.terminate()

@@ -10,10 +10,15 @@ memory kept (``bench/allocator.py`` measures both). Raising the mmap and trim th
 glibc reuse its heap; the cost is that the process keeps its peak footprint rather than
 shrinking after a large batch.
 
-Applied once, when ``model`` is imported, so that training, evaluation, the benches and the
-service all get it. It does nothing off glibc, when the user has set ``MALLOC_MMAP_THRESHOLD_``
-(their setting wins), or with ``GRASPSEG_KEEP_FREED_MEMORY=0`` (glibc's own behaviour, for a
-process that must shrink after a peak).
+Why the service does not: a long-running server with clouds of mixed sizes (2,048 to 50,000
+points) fragments a heap that never shrinks, and its RSS kept climbing; with glibc's own dynamic
+thresholds it stays flat and one request at batch 1 costs little in page faults
+(``python bench/soak.py --mixed`` compares ``--env GRASPSEG_KEEP_FREED_MEMORY=1`` and ``=0``).
+
+So the batch entry points (training, evaluation, the report) call ``keep_freed_memory(True)`` and
+the service ``keep_freed_memory(False)``, each at start, before any tensor is made.
+``GRASPSEG_KEEP_FREED_MEMORY=1`` or ``0`` overrides either default; it does nothing off glibc or
+when the user has set ``MALLOC_MMAP_THRESHOLD_`` (their setting wins).
 """
 
 from __future__ import annotations
@@ -57,9 +62,11 @@ def _mallopt(settings: tuple[tuple[int, int], ...]) -> bool:
     return all([mallopt(param, value) == 1 for param, value in settings])
 
 
-def keep_freed_memory() -> bool:
-    """Set glibc's thresholds so freed memory is reused; True when they were set."""
-    if "MALLOC_MMAP_THRESHOLD_" in os.environ or os.environ.get("GRASPSEG_KEEP_FREED_MEMORY") == "0":
+def keep_freed_memory(default: bool) -> bool:
+    """Set glibc's thresholds so freed memory is reused, when ``default`` or the environment
+    (``GRASPSEG_KEEP_FREED_MEMORY``) asks for it; True when they were set."""
+    wanted = {"0": False, "1": True}.get(os.environ.get("GRASPSEG_KEEP_FREED_MEMORY", ""), default)
+    if not wanted or "MALLOC_MMAP_THRESHOLD_" in os.environ:
         return False
     return _mallopt(((M_MMAP_THRESHOLD, MMAP_THRESHOLD), (M_TRIM_THRESHOLD, TRIM_THRESHOLD), (M_TOP_PAD, TOP_PAD)))
 
@@ -68,9 +75,9 @@ def limit_malloc_arenas(arenas: int) -> bool:
     """Cap glibc's malloc arenas before any worker thread starts (the service does, at start).
 
     Each request runs in a worker thread, and glibc gives threads arenas of their own that it
-    rarely returns to the system: under a soak the server's RSS kept climbing (second-half
-    growth 116 MB, 460 MB/min over 40 s at concurrency 8) and with two arenas it stayed flat
-    (0.1 MB, 43 MB/min), `python bench/soak.py`. ``arenas`` <= 0 keeps glibc's default.
+    rarely returns to the system, so a soak's RSS keeps climbing with more arenas
+    (``python bench/soak.py`` with ``--env GRASPSEG_MALLOC_ARENAS=0`` against the default).
+    ``arenas`` <= 0 keeps glibc's default.
     Returns False where there is no glibc.
     """
     return arenas > 0 and _mallopt(((M_ARENA_MAX, arenas),))

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from model.allocator import keep_freed_memory
 from model.classes import class_names
 from model.data.dataset import VARIANTS, Split, load_split
 from model.data.protocols import PROTOCOLS
@@ -192,6 +193,7 @@ def main(argv: list[str] | None = None) -> None:
         "--network-only", action="store_true", help="leave out the smoothing the card names (postprocess.smoothing): the network alone"
     )
     args = parser.parse_args(argv)
+    keep_freed_memory(True)
     if args.write_card and (args.views != 1 or args.network_only or args.per_class or args.split != "test"):
         parser.error("the card records what a plain request is served on the whole test split: --write-card needs the defaults")
     if not (args.data / f"{args.split}.npz").exists():

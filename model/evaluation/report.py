@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from model.allocator import keep_freed_memory
 from model.classes import CLASSES
 from model.data.dataset import Split, load_split
 from model.data.realdata import DEFAULT_ROOT, UP_AXIS, realdata_split
@@ -284,6 +285,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--no-cache", action="store_true", help="evaluate every model again instead of reusing scores by sha256")
     args = parser.parse_args(argv)
+    keep_freed_memory(True)
     torch.set_num_threads(args.threads)
     run_report(args.config, args.data, args.out, args.realdata, args.per_class, use_cache=not args.no_cache)
 

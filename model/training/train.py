@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from model.allocator import keep_freed_memory
 from model.classes import class_names
 from model.data.cache import cached_resampled, cached_subsets, take_subsets
 from model.data.dataset import load_split
@@ -280,6 +281,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--max-steps", type=int, default=None, help="cap steps per epoch (smoke runs)")
     args = parser.parse_args(argv)
+    keep_freed_memory(True)
     try:
         config = load_config(args.config)
     except ConfigError as error:

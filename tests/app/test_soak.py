@@ -18,8 +18,8 @@ def test_short_soak_is_clean_deterministic_and_flat(random_weights):
     assert report["requests"] > 8 and report["good"] > 0 and report["bad"] > 0
     assert report["server_errors"] == 0 and report["unexpected_status"] == 0, report["problems"]
     assert report["mismatched"] == 0
-    # With malloc arenas capped (model/allocator.py, at server start) memory settles after warm-up; uncapped, it grew
-    # ~110 MB in the second half of a 40 s run. Bounds leave room for request buffers in flight.
+    # With malloc arenas capped and freed memory handed back (model/allocator.py, at server start) memory settles
+    # after warm-up; bounds leave room for request buffers in flight. The long form is `bench/soak.py --mixed`.
     assert report["rss_samples"] >= 10
     assert report["rss_last_mb"] - report["rss_first_mb"] < 150, report
     assert report["rss_second_half_growth_mb"] < 100, report
