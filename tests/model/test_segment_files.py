@@ -1,0 +1,67 @@
+"""graspseg-segment: file lists, shards that cover the list once, and answers equal to the service's path."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from model.classes import resolve_class
+from model.inference import Segmenter
+from model.pipeline import segment_upload
+from model.segment_files import Job, JobListError, main, read_jobs, shard
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def test_a_list_gives_each_line_its_class_and_the_default_to_the_rest(tmp_path):
+    listing = tmp_path / "files.txt"
+    listing.write_text("# scans\na.ply mug\n\nb.npy\nc.pcd 3\n")
+    jobs = read_jobs([Path("z.ply")], listing, default_class="bottle")
+    assert jobs == [Job(Path("z.ply"), "bottle"), Job(Path("a.ply"), "mug"), Job(Path("b.npy"), "bottle"), Job(Path("c.pcd"), "knife")]
+
+
+@pytest.mark.parametrize(
+    ("text", "default", "message"),
+    [
+        ("a.ply\n", None, "files.txt:1: no class for a.ply"),
+        ("a.ply cup\n", None, "files.txt:1:"),
+        ("a b c\n", "mug", r"expected 'PATH \[CLASS\]'"),
+    ],
+)
+def test_a_bad_list_line_is_named_with_how_to_fix_it(tmp_path, text, default, message):
+    listing = tmp_path / "files.txt"
+    listing.write_text(text)
+    with pytest.raises(JobListError, match=message):
+        read_jobs([], listing, default)
+
+
+def test_shards_are_disjoint_and_cover_every_file_once():
+    jobs = [Job(Path(f"{i}.ply"), "mug") for i in range(23)]
+    shards = [shard(jobs, i, 4) for i in range(4)]
+    assert sorted(j.path.name for s in shards for j in s) == sorted(j.path.name for j in jobs)
+    assert max(map(len, shards)) - min(map(len, shards)) <= 1
+    with pytest.raises(JobListError, match="not in 0..3"):
+        shard(jobs, 4, 4)
+
+
+def test_two_shards_label_every_file_as_the_service_path_does_and_report_the_bad_one(tmp_path, random_weights):
+    bad = tmp_path / "bad.npy"
+    bad.write_bytes(b"\x93NUMPY not really")
+    listing = tmp_path / "files.txt"
+    listing.write_text(f"{EXAMPLES / 'mug.ply'} mug\n{EXAMPLES / 'knife.npy'} knife\n{bad} mug\n")
+    out = tmp_path / "out"
+    codes = [
+        main(["--list", str(listing), "--out", str(out), "--weights", str(random_weights), "--shard-index", str(i), "--shard-count", "2"])
+        for i in (0, 1)
+    ]
+    assert codes == [1, 0]  # shard 0 holds the mug and the bad file, shard 1 the knife
+    summaries = [json.loads((out / f"summary_{i:04d}.json").read_text()) for i in (0, 1)]
+    assert [s["labelled"] for s in summaries] == [1, 1] and list(summaries[0]["failed"]) == [str(bad)]
+    segmenter = Segmenter.from_file(random_weights)
+    for name, cls in (("000000_mug.json", "mug"), ("000001_knife.json", "knife")):
+        answer = json.loads((out / name).read_text())
+        source = EXAMPLES / Path(answer["file"]).name
+        expected = segment_upload(segmenter, resolve_class(cls), source.read_bytes(), source.name).segmentation.labels
+        assert answer["num_points"] == len(expected) and np.array_equal(answer["labels"], expected)
+        assert answer["model"]["sha256"] == segmenter.card.sha256
