@@ -7,7 +7,7 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 
-.PHONY: install run test test-quick lint image smoke dataset preview train finetune export evaluate protocols baselines export-baselines report bench openapi examples neighbourhoods clean
+.PHONY: install run test test-quick lint image vendor screenshot smoke dataset preview train finetune export evaluate protocols baselines export-baselines report bench openapi examples neighbourhoods clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,6 +33,12 @@ lint: install
 
 image:  ## build the service image and check that it runs, non-root, ready, answering (scripts/image.sh)
 	scripts/image.sh
+
+vendor:  ## three.js from the npm registry into app/static/vendor/three (pinned, integrity-checked)
+	scripts/vendor_three.sh
+
+screenshot: install  ## docs/viewer.png: the viewer page with the example mug, in headless chromium
+	$(BIN)/python scripts/screenshot.py
 
 smoke: install  ## start a real server and exercise it with curl
 	bash scripts/smoke.sh

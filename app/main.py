@@ -9,10 +9,11 @@ import anyio
 import numpy as np
 import torch
 from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
 
 from app.errors import install_handlers
 from app.middleware import BodyLimit, RequestMetrics
-from app.routes import router
+from app.routes import STATIC, router
 from app.settings import Settings
 from app.state import ServiceState
 from model.batching import MicroBatcher
@@ -64,6 +65,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.service = state
     install_handlers(app, lambda code: state.metrics.errors.labels(code).inc())
     app.include_router(router)
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
     app.add_middleware(
         BodyLimit, max_bytes=settings.max_upload_bytes, on_reject=lambda: state.metrics.errors.labels("payload_too_large").inc()
     )

@@ -76,7 +76,9 @@ class RequestMetrics:
             await self.app(scope, receive, send)
             return
         route = scope.get("path", "")
-        if route not in ("/segment", "/healthz", "/readyz", "/model", "/classes", "/metrics", "/openapi.json", "/docs"):
+        if route.startswith("/static/"):
+            route = "/static"
+        elif route not in ("/segment", "/healthz", "/readyz", "/model", "/classes", "/metrics", "/openapi.json", "/docs", "/", "/viewer"):
             route = "other"
         status = {"code": 500}
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import hmac
+from pathlib import Path
 from typing import Annotated, Literal
 
 import anyio
 from fastapi import APIRouter, Depends, File, Form, Query, Request, UploadFile
-from fastapi.responses import PlainTextResponse, Response
+from fastapi.responses import FileResponse, PlainTextResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from app.errors import ApiError
@@ -20,6 +21,12 @@ from model.io.pointcloud import write_ply
 from model.pipeline import RequestResult, segment_upload
 
 router = APIRouter()
+STATIC = Path(__file__).resolve().parent / "static"
+# The viewer loads only what the service serves: no CDN, no inline script, nothing leaves the host.
+VIEWER_CSP = (
+    "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; connect-src 'self'; "
+    "object-src 'none'; base-uri 'none'; frame-ancestors 'none'"
+)
 
 ERRORS = {
     400: {"model": ErrorResponse, "description": "unreadable file (truncated, lying header, bad values)"},
@@ -66,6 +73,13 @@ def readyz(request: Request) -> Status:
     """Readiness: 200 once the model is loaded, verified and warmed up."""
     ready_state(request)
     return Status(status="ready")
+
+
+@router.get("/", include_in_schema=False)
+@router.get("/viewer", include_in_schema=False)
+def viewer() -> FileResponse:
+    """The viewer page for people (app/static/viewer.html); it calls /segment like any client."""
+    return FileResponse(STATIC / "viewer.html", media_type="text/html", headers={"Content-Security-Policy": VIEWER_CSP})
 
 
 @router.get("/classes", response_model=list[ClassInfo], tags=["model"])
@@ -122,6 +136,9 @@ async def segment(
     class_id: Annotated[str, Form(description="class id 0..5 or name, e.g. 'mug'")],
     labels: Annotated[UploadFile | None, File(description="optional ground truth: NPY or text, one 0/1 per point")] = None,
     format: Annotated[Literal["json", "ply"], Query(description="'ply' returns a coloured binary PLY")] = "json",
+    include_points: Annotated[
+        bool, Query(description="JSON only: also return the received points, so a client (the viewer at /) can draw them")
+    ] = False,
     orientation: Annotated[
         Literal["up", "any"],
         Form(
@@ -182,5 +199,6 @@ async def segment(
         )
     # Serialised here rather than by FastAPI, which would dump the model to a dict and validate
     # every label again against the response schema it was just built from.
-    body = segment_response(result, cls, state.segmenter.card, total).model_dump_json()
+    answer = segment_response(result, cls, state.segmenter.card, total, include_points)
+    body = answer.model_dump_json(exclude=None if include_points else {"points"})
     return Response(body, media_type="application/json")

@@ -60,6 +60,9 @@ class SegmentResponse(BaseModel):
         "names it: each point blended with the mean of its first k mesh neighbours; null when none",
     )
     warnings: list[str] = Field(default_factory=list)
+    points: list[list[float]] | None = Field(
+        None, description="the received points as [x, y, z], in the upload's frame and order: only with ?include_points=true"
+    )
 
     model_config = {
         "json_schema_extra": {
@@ -105,7 +108,9 @@ class ClassInfo(BaseModel):
     part_ids: list[int]
 
 
-def segment_response(result: RequestResult, cls: ObjectClass, card: ModelCard, total_ms: float) -> SegmentResponse:
+def segment_response(
+    result: RequestResult, cls: ObjectClass, card: ModelCard, total_ms: float, include_points: bool = False
+) -> SegmentResponse:
     """The JSON answer for one segmented upload (numpy does the per-point rounding: for 200,000
     points a Python loop over them cost more than the network)."""
     seg = result.segmentation
@@ -131,4 +136,5 @@ def segment_response(result: RequestResult, cls: ObjectClass, card: ModelCard, t
         views=seg.views,
         smoothing=Smoothing(**seg.smoothing.as_card()) if seg.smoothing else None,
         warnings=[seg.fallback_reason] if seg.fallback_reason else [],
+        points=result.points.astype(np.float64).round(6).tolist() if include_points else None,
     )

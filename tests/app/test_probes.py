@@ -49,3 +49,15 @@ def test_full_queue_answers_503_with_retry_after(settings):
         r = c.post("/segment", data={"class_id": "mug"}, files={"file": ("m.ply", (EXAMPLES / "mug.ply").read_bytes())})
         assert r.status_code == 503 and r.json()["error"] == "overloaded" and r.headers["retry-after"] == "3"
         assert 'graspseg_errors_total{kind="overloaded"} 1.0' in c.get("/metrics").text
+
+
+def test_the_viewer_page_and_its_vendored_scripts_are_served_from_the_service(client):
+    for path in ("/", "/viewer"):
+        page = client.get(path)
+        assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+        assert "script-src 'self'" in page.headers["content-security-policy"]
+        assert "https://" not in page.text and "http://" not in page.text  # nothing from a CDN
+    for script in ("/static/viewer.js", "/static/vendor/three/three.module.min.js", "/static/vendor/three/OrbitControls.js"):
+        response = client.get(script)
+        assert response.status_code == 200 and "javascript" in response.headers["content-type"], script
+    assert "/" not in client.get("/openapi.json").json()["paths"]  # the page is not part of the API

@@ -214,3 +214,13 @@ def test_the_answer_names_the_smoothing_the_card_serves(client, settings, random
     with TestClient(create_app(settings.model_copy(update={"weights": weights}))) as c:
         body = _post(c, data).json()
     assert body["smoothing"] == {"k": 10, "blend": 0.5, "rounds": 2}
+
+
+def test_points_come_back_only_when_asked_in_the_uploads_frame(client):
+    data = (EXAMPLES / "mug.ply").read_bytes()
+    sent = read_point_cloud(data, "mug.ply").points
+    plain = _post(client, data).json()
+    assert "points" not in plain  # the answer clients already parse is unchanged
+    answer = _post(client, data, params={"include_points": "true"}).json()
+    assert np.allclose(answer["points"], sent, atol=1e-6)
+    assert answer["labels"] == plain["labels"]
