@@ -10,6 +10,7 @@ import numpy as np
 import torch
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
+from starlette.middleware.gzip import GZipMiddleware
 
 from app.errors import install_handlers
 from app.middleware import BodyLimit, RequestMetrics
@@ -22,6 +23,10 @@ from model.inference import Segmenter
 log = logging.getLogger("graspseg")
 VERSION = "1.0.0"
 WARMUP_RUNS = 3
+# Answers over 4 KB go gzip-compressed to clients that accept it. Level 1, not Starlette's 9: on a
+# 200,000-point answer level 9 took seconds for a few percent less (python bench/compression.py).
+GZIP_MIN_BYTES = 4096
+GZIP_LEVEL = 1
 
 
 def load_model(state: ServiceState) -> None:
@@ -69,6 +74,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(
         BodyLimit, max_bytes=settings.max_upload_bytes, on_reject=lambda: state.metrics.errors.labels("payload_too_large").inc()
     )
+    app.add_middleware(GZipMiddleware, minimum_size=GZIP_MIN_BYTES, compresslevel=GZIP_LEVEL)
     app.add_middleware(RequestMetrics, metrics=state.metrics)
     return app
 

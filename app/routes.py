@@ -32,7 +32,7 @@ ERRORS = {
     400: {"model": ErrorResponse, "description": "unreadable file (truncated, lying header, bad values)"},
     401: {"model": ErrorResponse, "description": "missing or wrong API key (only when one is configured)"},
     413: {"model": ErrorResponse, "description": "upload or point count over the limit"},
-    415: {"model": ErrorResponse, "description": "not PLY, NPY, NPZ or text"},
+    415: {"model": ErrorResponse, "description": "not PLY, PCD, NPY, NPZ or text"},
     422: {"model": ErrorResponse, "description": "wrong parameters: unknown class, label count, too few points, NaN/Inf"},
     503: {"model": ErrorResponse, "description": "model not ready, or the inference queue is full (see Retry-After)"},
 }
@@ -132,7 +132,7 @@ async def _run_gated(state: ServiceState, fn):
 )
 async def segment(
     request: Request,
-    file: Annotated[UploadFile, File(description="point cloud: PLY, NPY, NPZ or text")],
+    file: Annotated[UploadFile, File(description="point cloud: PLY, PCD, NPY, NPZ or text")],
     class_id: Annotated[str, Form(description="class id 0..5 or name, e.g. 'mug'")],
     labels: Annotated[UploadFile | None, File(description="optional ground truth: NPY or text, one 0/1 per point")] = None,
     format: Annotated[Literal["json", "ply"], Query(description="'ply' returns a coloured binary PLY")] = "json",

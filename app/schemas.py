@@ -135,6 +135,6 @@ def segment_response(
         up=[round(v, 4) for v in seg.up],
         views=seg.views,
         smoothing=Smoothing(**seg.smoothing.as_card()) if seg.smoothing else None,
-        warnings=[seg.fallback_reason] if seg.fallback_reason else [],
+        warnings=list(result.warnings),
         points=result.points.astype(np.float64).round(6).tolist() if include_points else None,
     )

@@ -26,6 +26,8 @@ class RequestResult:
     iou: ObjectIoU | None
     timings_ms: dict[str, float]
     orientation: str = "up"
+    # what the reader and the segmenter want the client to know, in that order
+    warnings: tuple[str, ...] = ()
 
 
 def segment_upload(
@@ -67,4 +69,5 @@ def segment_upload(
         "carry_back": seg.timings_ms["carry_back"],
         "segment": 1000 * (t2 - t1),
     }
-    return RequestResult(points=cloud.points, segmentation=seg, iou=iou, timings_ms=timings, orientation=orientation)
+    warnings = cloud.warnings + ((seg.fallback_reason,) if seg.fallback_reason else ())
+    return RequestResult(points=cloud.points, segmentation=seg, iou=iou, timings_ms=timings, orientation=orientation, warnings=warnings)

@@ -1,4 +1,4 @@
-"""The project's one point-cloud reader (PLY, NPY, NPZ, text) and its writers.
+"""The project's one point-cloud reader (PLY, PCD, NPY, NPZ, text) and its writers.
 
 The PLY parser is our own rather than trimesh's: trimesh trusts the header's vertex count
 (a header declaring 10^9 vertices over a few bytes allocates before it fails), drops custom
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.io.errors import PointCloudError
+from model.io.pcd import looks_like_pcd, read_pcd
 
 PLY_MAGIC = (b"ply\n", b"ply\r\n", b"ply\r")
 NPY_MAGIC = b"\x93NUMPY"
@@ -51,12 +52,16 @@ class PointCloud:
     points: np.ndarray
     labels: np.ndarray | None
     format: str
+    # what the reader changed and the client should know (e.g. NaN points of an organised PCD dropped)
+    warnings: tuple[str, ...] = ()
 
 
 def detect_format(data: bytes, filename: str | None = None) -> str:
-    """``ply``, ``npy``, ``npz`` or ``text`` from magic bytes; the extension only breaks ties."""
+    """``ply``, ``pcd``, ``npy``, ``npz`` or ``text`` from magic bytes; the extension only breaks ties."""
     if data.startswith(PLY_MAGIC):
         return "ply"
+    if looks_like_pcd(data[:4096]):
+        return "pcd"
     if data.startswith(NPY_MAGIC):
         return "npy"
     if data.startswith(ZIP_MAGIC):
@@ -68,7 +73,7 @@ def detect_format(data: bytes, filename: str | None = None) -> str:
     hint = f" (the name says .{ext})" if ext else ""
     raise PointCloudError(
         "unsupported_format",
-        f"unrecognised point-cloud format{hint}: send PLY (ascii or binary), NPY (N x 3 or N x 4), "
+        f"unrecognised point-cloud format{hint}: send PLY (ascii or binary), PCD, NPY (N x 3 or N x 4), "
         "NPZ with a 'points' array, or text with 'x y z [label]' per line",
     )
 
@@ -88,8 +93,16 @@ def read_point_cloud(data: bytes, filename: str | None = None, max_points: int =
     if not data:
         raise PointCloudError("malformed", "the file is empty: upload a point cloud with at least one point")
     fmt = detect_format(data, filename)
+    warnings: tuple[str, ...] = ()
     if fmt == "ply":
         points, labels = _read_ply(data, max_points)
+    elif fmt == "pcd":
+        pcd = read_pcd(data, max_points)
+        points, labels = pcd.points, pcd.labels
+        if pcd.dropped_nan:
+            warnings = (
+                f"dropped {pcd.dropped_nan} NaN point(s) of the PCD (pixels without a return); labels are for the other {len(points)}",
+            )
     elif fmt == "npy":
         points, labels = _split_columns(_read_npy(data, max_points, "the NPY file"), "NPY")
     elif fmt == "npz":
@@ -97,7 +110,7 @@ def read_point_cloud(data: bytes, filename: str | None = None, max_points: int =
     else:
         points, labels = _read_text(data, max_points)
     points = _check_points(points)
-    return PointCloud(points=points, labels=labels, format=fmt)
+    return PointCloud(points=points, labels=labels, format=fmt, warnings=warnings)
 
 
 def read_labels(data: bytes, filename: str | None = None, max_points: int = DEFAULT_MAX_POINTS) -> np.ndarray:

@@ -224,3 +224,32 @@ def test_points_come_back_only_when_asked_in_the_uploads_frame(client):
     answer = _post(client, data, params={"include_points": "true"}).json()
     assert np.allclose(answer["points"], sent, atol=1e-6)
     assert answer["labels"] == plain["labels"]
+
+
+def test_pcd_in_every_encoding_gets_the_same_labels_and_a_hostile_one_a_4xx(client):
+    from tests.model.io.test_pcd import pcd
+
+    cloud = read_point_cloud((EXAMPLES / "mug.ply").read_bytes(), "mug.ply")
+    answers = [
+        _post(client, pcd(cloud.points, cloud.labels.astype(np.uint32), encoding), name="mug.pcd").json()
+        for encoding in ("ascii", "binary", "binary_compressed")
+    ]
+    assert all(a["num_points"] == len(cloud.points) and a["iou"] is not None for a in answers)
+    assert answers[0]["labels"] == answers[1]["labels"] == answers[2]["labels"]
+    hostile = pcd(cloud.points, cloud.labels.astype(np.uint32), "binary", width=10**9, header_overrides={"POINTS": str(10**9)})
+    r = _post(client, hostile, name="mug.pcd")
+    assert r.status_code == 413 and r.json()["error"] == "too_many_points"
+    assert client.get("/readyz").status_code == 200
+
+
+def test_large_answers_are_gzipped_for_clients_that_ask_and_small_ones_are_not(client):
+    data = (EXAMPLES / "mug.ply").read_bytes()
+    files = {"file": ("mug.ply", data)}
+    zipped = client.post("/segment", data={"class_id": "mug"}, files=files, headers={"Accept-Encoding": "gzip"})
+    plain = client.post("/segment", data={"class_id": "mug"}, files=files, headers={"Accept-Encoding": "identity"})
+    assert zipped.headers["content-encoding"] == "gzip" and "content-encoding" not in plain.headers
+    same = lambda a: {k: v for k, v in a.json().items() if k != "timings_ms"}  # noqa: E731
+    assert same(zipped) == same(plain)  # the client decodes it to the same answer
+    assert int(zipped.headers["content-length"]) < len(plain.content) / 3
+    probe = client.get("/readyz", headers={"Accept-Encoding": "gzip"})
+    assert "content-encoding" not in probe.headers  # under the 4 KB threshold
