@@ -193,7 +193,7 @@ async def segment(
         state.metrics.fallbacks.inc()
     if format == "ply":
         return Response(
-            write_ply(result.points, seg.labels),
+            write_ply(result.points, seg.labels, regions=result.region_of),
             media_type="application/octet-stream",
             headers={"Content-Disposition": 'attachment; filename="segmented.ply"'},
         )

@@ -22,7 +22,19 @@ class Timings(BaseModel):
     parse: float
     mesh: float
     model: float
+    regions: float = Field(description="splitting the graspable points into grasp regions")
     total: float
+
+
+class GraspRegionOut(BaseModel):
+    """One graspable piece (a handle, one ring, one temple), in the upload's frame and units."""
+
+    point_count: int
+    centroid: list[float] = Field(description="mean of the region's points")
+    axes: list[list[float]] = Field(description="unit principal axes (PCA), longest extent first; a gripper closes across the last")
+    extents: list[float] = Field(description="the region's length along each axis")
+    approach: list[float] = Field(description="unit mean outward surface normal: the direction to approach from")
+    mean_probability: float
 
 
 class ModelRef(BaseModel):
@@ -60,6 +72,10 @@ class SegmentResponse(BaseModel):
         "names it: each point blended with the mean of its first k mesh neighbours; null when none",
     )
     warnings: list[str] = Field(default_factory=list)
+    grasp_regions: list[GraspRegionOut] = Field(
+        default_factory=list,
+        description="the graspable points split into pieces a gripper can take (one mug handle, two scissor rings), largest first",
+    )
     points: list[list[float]] | None = Field(
         None, description="the received points as [x, y, z], in the upload's frame and order: only with ?include_points=true"
     )
@@ -127,6 +143,7 @@ def segment_response(
             parse=round(result.timings_ms["parse"], 2),
             mesh=round(result.timings_ms["mesh"], 2),
             model=round(result.timings_ms["model"], 2),
+            regions=round(result.timings_ms["regions"], 2),
             total=round(total_ms, 2),
         ),
         model=ModelRef(name=card.name, version=card.version, sha256=card.sha256),
@@ -136,5 +153,16 @@ def segment_response(
         views=seg.views,
         smoothing=Smoothing(**seg.smoothing.as_card()) if seg.smoothing else None,
         warnings=list(result.warnings),
+        grasp_regions=[
+            GraspRegionOut(
+                point_count=r.point_count,
+                centroid=list(r.centroid),
+                axes=[list(a) for a in r.axes],
+                extents=list(r.extents),
+                approach=list(r.approach),
+                mean_probability=r.mean_probability,
+            )
+            for r in result.regions
+        ],
         points=result.points.astype(np.float64).round(6).tolist() if include_points else None,
     )

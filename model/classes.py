@@ -24,15 +24,18 @@ class ObjectClass:
     name: str
     graspable_part: str
     non_graspable_part: str
+    # how many separate pieces a gripper can take (two rings, two temples): grasp regions
+    # that touch (rings at the pivot, folded temples) are split until there are this many
+    grasp_regions: int = 1
 
 
 CLASSES: tuple[ObjectClass, ...] = (
     ObjectClass(0, "bottle", "cap (closure)", "body, shoulder and neck"),
-    ObjectClass(1, "eyeglasses", "temples (the two arms)", "front: rims, lenses and bridge"),
+    ObjectClass(1, "eyeglasses", "temples (the two arms)", "front: rims, lenses and bridge", grasp_regions=2),
     ObjectClass(2, "headphones", "headband", "ear cups, pads and yokes"),
     ObjectClass(3, "knife", "handle", "blade, including bolster or guard"),
     ObjectClass(4, "mug", "handle", "body"),
-    ObjectClass(5, "scissors", "ring handles (finger loops)", "blades and pivot"),
+    ObjectClass(5, "scissors", "ring handles (finger loops)", "blades and pivot", grasp_regions=2),
 )
 
 _BY_NAME = {c.name: c for c in CLASSES}

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.classes import ObjectClass
+from model.geometry.regions import GraspRegion, grasp_regions
 from model.inference import Segmentation, Segmenter
 from model.io.errors import PointCloudError
 from model.io.labels import graspable_flags
@@ -28,6 +29,9 @@ class RequestResult:
     orientation: str = "up"
     # what the reader and the segmenter want the client to know, in that order
     warnings: tuple[str, ...] = ()
+    # the graspable pieces (model.geometry.regions) and each received point's region, -1 for none
+    regions: tuple[GraspRegion, ...] = ()
+    region_of: np.ndarray | None = None
 
 
 def segment_upload(
@@ -60,6 +64,8 @@ def segment_upload(
     t1 = time.perf_counter()
     seg = segmenter.segment(cloud.points, cls.id, orientation, views)
     t2 = time.perf_counter()
+    regions, region_of = grasp_regions(cloud.points, seg.labels, seg.probability, cls.grasp_regions)
+    t3 = time.perf_counter()
     iou = object_iou(seg.labels, truth) if truth is not None else None
     timings = {
         "parse": 1000 * (t1 - t0),
@@ -68,6 +74,16 @@ def segment_upload(
         "resample": seg.timings_ms["resample"],
         "carry_back": seg.timings_ms["carry_back"],
         "segment": 1000 * (t2 - t1),
+        "regions": 1000 * (t3 - t2),
     }
     warnings = cloud.warnings + ((seg.fallback_reason,) if seg.fallback_reason else ())
-    return RequestResult(points=cloud.points, segmentation=seg, iou=iou, timings_ms=timings, orientation=orientation, warnings=warnings)
+    return RequestResult(
+        points=cloud.points,
+        segmentation=seg,
+        iou=iou,
+        timings_ms=timings,
+        orientation=orientation,
+        warnings=warnings,
+        regions=tuple(regions),
+        region_of=region_of,
+    )

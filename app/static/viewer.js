@@ -24,6 +24,8 @@ renderer.domElement.tabIndex = 0;
 controls.listenToKeyEvents(renderer.domElement);
 let cloud = null;
 let answer = null;
+const regionMarks = new THREE.Group();  // each grasp region's principal axes and approach arrow
+scene.add(regionMarks);
 
 function resize() {
   const { clientWidth: w, clientHeight: h } = holder;
@@ -70,6 +72,21 @@ function draw(a) {
   controls.update();
 }
 
+function drawRegions(a) {
+  regionMarks.clear();
+  for (const r of a.grasp_regions ?? []) {
+    const centre = new THREE.Vector3(...r.centroid);
+    const size = Math.max(...r.extents);
+    const approach = new THREE.Vector3(...r.approach);
+    regionMarks.add(new THREE.ArrowHelper(approach, centre.clone().addScaledVector(approach, size), size, 0x1f5fbf, size / 4, size / 8));
+    r.axes.forEach((axis, i) => {
+      const half = new THREE.Vector3(...axis).multiplyScalar(Math.max(r.extents[i], size / 20) / 2);
+      const line = new THREE.BufferGeometry().setFromPoints([centre.clone().sub(half), centre.clone().add(half)]);
+      regionMarks.add(new THREE.Line(line, new THREE.LineBasicMaterial({ color: 0x111111 })));
+    });
+  }
+}
+
 function showResult(a) {
   const pct = (x) => `${(100 * x).toFixed(2)} %`;
   $('r-points').textContent = String(a.num_points);
@@ -79,6 +96,9 @@ function showResult(a) {
   $('r-timings').textContent = Object.entries(a.timings_ms).map(([k, v]) => `${k} ${v}`).join(', ');
   $('r-model').textContent = `${a.model.name} ${a.model.version}, sha256 ${a.model.sha256}`;
   $('r-warnings').textContent = a.warnings.length ? a.warnings.join('; ') : 'none';
+  $('r-regions').textContent = a.grasp_regions.length
+    ? a.grasp_regions.map((r) => `${r.point_count} points, p ${r.mean_probability}`).join('; ')
+    : 'none';
   $('result').hidden = false;
 }
 
@@ -109,6 +129,7 @@ async function segment(event) {
     if (!response.ok) { status(`Error ${response.status}: ${await detailOf(response)}`, true); return; }
     answer = await response.json();
     draw(answer);
+    drawRegions(answer);
     showResult(answer);
     const n = answer.labels.reduce((s, x) => s + x, 0);
     status(`${file.name}: ${n} of ${answer.num_points} points graspable${answer.iou ? `, IoU ${(100 * answer.iou.mean).toFixed(2)} %` : ''}.`);

@@ -369,22 +369,27 @@ def _ply_ascii_vertices(data: bytes, offset: int, before: list[_PlyElement], ver
     return values.reshape(vertex.count, width)
 
 
-def write_ply(points: np.ndarray, labels: np.ndarray | None = None, binary: bool = True) -> bytes:
-    """A PLY of the points; with labels, a ``label`` property and the class table's colours."""
+def write_ply(points: np.ndarray, labels: np.ndarray | None = None, binary: bool = True, regions: np.ndarray | None = None) -> bytes:
+    """A PLY of the points; with labels, a ``label`` property and the class table's colours; with
+    regions, a ``region`` property (the grasp region's index, -1 outside every region)."""
     from model.classes import label_rgb
 
     pts = np.asarray(points, dtype=np.float32)
     fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
     if labels is not None:
         fields += [("label", "u1"), ("red", "u1"), ("green", "u1"), ("blue", "u1")]
+    if regions is not None:
+        fields += [("region", "<i2")]
     table = np.empty(len(pts), dtype=fields)
+    if regions is not None:
+        table["region"] = np.asarray(regions, dtype=np.int16)
     table["x"], table["y"], table["z"] = pts[:, 0], pts[:, 1], pts[:, 2]
     if labels is not None:
         lab = np.asarray(labels).astype(np.uint8)
         colours = np.array([label_rgb(0), label_rgb(1)], dtype=np.uint8)[(lab > 0).astype(np.int64)]
         table["label"] = lab
         table["red"], table["green"], table["blue"] = colours[:, 0], colours[:, 1], colours[:, 2]
-    ply_names = {"<f4": "float", "u1": "uchar"}
+    ply_names = {"<f4": "float", "u1": "uchar", "<i2": "short"}
     header = [
         "ply",
         f"format {'binary_little_endian' if binary else 'ascii'} 1.0",

@@ -26,7 +26,7 @@ def test_ply_with_labels_gives_iou(client):
     assert set(body["iou"]) == {"graspable", "non_graspable", "mean"}
     assert 0 <= body["iou"]["mean"] <= 1
     assert body["graspable_fraction"] == pytest.approx(np.mean(body["labels"]))
-    assert set(body["timings_ms"]) == {"parse", "mesh", "model", "total"}
+    assert set(body["timings_ms"]) == {"parse", "mesh", "model", "regions", "total"}
     assert body["model"]["name"] == "graspseg-enhanced-dgcnn"
 
 
@@ -253,3 +253,17 @@ def test_large_answers_are_gzipped_for_clients_that_ask_and_small_ones_are_not(c
     assert int(zipped.headers["content-length"]) < len(plain.content) / 3
     probe = client.get("/readyz", headers={"Accept-Encoding": "gzip"})
     assert "content-encoding" not in probe.headers  # under the 4 KB threshold
+
+
+def test_grasp_regions_come_with_every_answer_and_as_a_ply_property(client):
+    data = (EXAMPLES / "mug.ply").read_bytes()
+    answer = _post(client, data).json()
+    regions = answer["grasp_regions"]
+    assert sum(r["point_count"] for r in regions) <= sum(answer["labels"])
+    for region in regions:
+        assert len(region["centroid"]) == 3 and len(region["axes"]) == 3 and len(region["extents"]) == 3
+        assert abs(np.linalg.norm(region["approach"]) - 1) < 1e-4
+        assert 0 <= region["mean_probability"] <= 1
+    ply = _post(client, data, params={"format": "ply"}).content
+    assert b"property short region\n" in ply[:400]
+    assert len(read_point_cloud(ply, "answer.ply").points) == answer["num_points"]
