@@ -14,6 +14,7 @@ from starlette.middleware.gzip import GZipMiddleware
 
 from app.errors import install_handlers
 from app.middleware import BodyLimit, RequestMetrics
+from app.oip import router as oip_router
 from app.routes import STATIC, router
 from app.settings import Settings
 from app.state import ServiceState
@@ -70,6 +71,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.service = state
     install_handlers(app, lambda code: state.metrics.errors.labels(code).inc())
     app.include_router(router)
+    app.include_router(oip_router)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     app.add_middleware(
         BodyLimit, max_bytes=settings.max_upload_bytes, on_reject=lambda: state.metrics.errors.labels("payload_too_large").inc()

@@ -78,6 +78,8 @@ class RequestMetrics:
         route = scope.get("path", "")
         if route.startswith("/static/"):
             route = "/static"
+        elif route.startswith("/v2"):  # the model name is the client's: keep the label set bounded
+            route = route if route in ("/v2/models/graspseg/infer", "/v2/health/live", "/v2/health/ready") else "/v2 other"
         elif route not in ("/segment", "/healthz", "/readyz", "/model", "/classes", "/metrics", "/openapi.json", "/docs", "/", "/viewer"):
             route = "other"
         status = {"code": 500}

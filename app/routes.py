@@ -103,7 +103,7 @@ def metrics(request: Request) -> Response:
     return Response(generate_latest(state_of(request).metrics.registry), media_type=CONTENT_TYPE_LATEST)
 
 
-async def _run_gated(state: ServiceState, fn):
+async def run_gated(state: ServiceState, fn):
     """Run ``fn`` in a worker thread under the concurrency limit, or refuse when the queue is full."""
     with state.lock:
         if state.waiting >= state.settings.max_queue:
@@ -182,7 +182,7 @@ async def segment(
 
     start = anyio.current_time()
     try:
-        result = await _run_gated(state, work)
+        result = await run_gated(state, work)
     except PointCloudError as exc:
         raise ApiError.from_reader(exc, "labels" if exc.kind == "invalid_labels" else "file") from None
     total = 1000 * (anyio.current_time() - start)

@@ -49,26 +49,44 @@ def segment_upload(
     """Parse, validate, segment and score one upload; every bad input is a ``PointCloudError``."""
     t0 = time.perf_counter()
     cloud = read_point_cloud(data, filename, max_points=max_points)
-    n = len(cloud.points)
-    if n < min_points:
-        raise PointCloudError("invalid_points", f"the cloud has {n} points; send at least {min_points}")
-    if float(np.ptp(cloud.points, axis=0).max()) <= 1e-9:
-        raise PointCloudError("invalid_points", f"all {n} points coincide: send a scan of the object's surface")
     truth = cloud.labels
     if labels_data is not None:
         truth = read_labels(labels_data, labels_filename, max_points=max_points)
+    return segment_cloud(
+        segmenter, cls, cloud.points, truth, min_points, orientation, views, cloud.warnings, parse_ms=1000 * (time.perf_counter() - t0)
+    )
+
+
+def segment_cloud(
+    segmenter: Segmenter,
+    cls: ObjectClass,
+    points: np.ndarray,
+    truth: np.ndarray | None = None,
+    min_points: int = 64,
+    orientation: str = "up",
+    views: int = 1,
+    warnings: tuple[str, ...] = (),
+    parse_ms: float = 0.0,
+) -> RequestResult:
+    """Validate, segment and score points already read (an upload, or the tensors of an Open
+    Inference Protocol request): float32 (N, 3) and optional labels (N,)."""
+    t1 = time.perf_counter()
+    n = len(points)
+    if n < min_points:
+        raise PointCloudError("invalid_points", f"the cloud has {n} points; send at least {min_points}")
+    if float(np.ptp(points, axis=0).max()) <= 1e-9:
+        raise PointCloudError("invalid_points", f"all {n} points coincide: send a scan of the object's surface")
     if truth is not None:
         if len(truth) != n:
             raise PointCloudError("invalid_labels", f"got {len(truth)} labels for {n} points: send one label per point")
         truth = graspable_flags(truth, cls.id)
-    t1 = time.perf_counter()
-    seg = segmenter.segment(cloud.points, cls.id, orientation, views)
+    seg = segmenter.segment(points, cls.id, orientation, views)
     t2 = time.perf_counter()
-    regions, region_of = grasp_regions(cloud.points, seg.labels, seg.probability, cls.grasp_regions)
+    regions, region_of = grasp_regions(points, seg.labels, seg.probability, cls.grasp_regions)
     t3 = time.perf_counter()
     iou = object_iou(seg.labels, truth) if truth is not None else None
     timings = {
-        "parse": 1000 * (t1 - t0),
+        "parse": parse_ms,
         "mesh": seg.timings_ms["mesh"],
         "model": seg.timings_ms["model"],
         "resample": seg.timings_ms["resample"],
@@ -76,9 +94,9 @@ def segment_upload(
         "segment": 1000 * (t2 - t1),
         "regions": 1000 * (t3 - t2),
     }
-    warnings = cloud.warnings + ((seg.fallback_reason,) if seg.fallback_reason else ())
+    warnings = warnings + ((seg.fallback_reason,) if seg.fallback_reason else ())
     return RequestResult(
-        points=cloud.points,
+        points=points,
         segmentation=seg,
         iou=iou,
         timings_ms=timings,
