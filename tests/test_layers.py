@@ -1,6 +1,7 @@
 """The layers of the architecture, held by reading every module's imports.
 
-``app`` (HTTP) sits over ``model``; ``model`` never imports ``app``. Inside ``model`` the serving
+``app`` (HTTP) sits over ``model``; ``model`` never imports ``app``; ``client`` stands alone
+(httpx only), so robot software can install it without torch. Inside ``model`` the serving
 code (io, geometry, network, inference and what it needs) never imports training, evaluation or
 data generation, so the service's image can leave those out; evaluation never imports training,
 so the two can change apart.
@@ -26,6 +27,7 @@ SERVING = [
     "model/classes.py",
     "model/metrics.py",
     "model/allocator.py",
+    "model/segment_files.py",
 ]
 
 
@@ -64,6 +66,10 @@ def test_model_never_imports_app():
 
 def test_serving_code_never_imports_training_evaluation_or_data_generation():
     assert offending(files(*SERVING), ("model.training", "model.evaluation", "model.data")) == []
+
+
+def test_the_client_needs_neither_the_model_nor_the_server():
+    assert offending(files("client"), ("model", "app", "torch", "numpy")) == []
 
 
 def test_evaluation_never_imports_training():
