@@ -32,7 +32,10 @@ ERRORS = {
     400: {"model": ErrorResponse, "description": "unreadable file (truncated, lying header, bad values)"},
     401: {"model": ErrorResponse, "description": "missing or wrong API key (only when one is configured)"},
     413: {"model": ErrorResponse, "description": "upload or point count over the limit"},
-    415: {"model": ErrorResponse, "description": "not PLY, PCD, NPY, NPZ or text"},
+    415: {
+        "model": ErrorResponse,
+        "description": "not a point cloud (PLY, PCD, NPY, NPZ, text) or mesh (PLY with faces, OBJ, STL, OFF, GLB)",
+    },
     422: {"model": ErrorResponse, "description": "wrong parameters: unknown class, label count, too few points, NaN/Inf"},
     503: {"model": ErrorResponse, "description": "model not ready, or the inference queue is full (see Retry-After)"},
 }
@@ -132,7 +135,7 @@ async def run_gated(state: ServiceState, fn):
 )
 async def segment(
     request: Request,
-    file: Annotated[UploadFile, File(description="point cloud: PLY, PCD, NPY, NPZ or text")],
+    file: Annotated[UploadFile, File(description="point cloud (PLY, PCD, NPY, NPZ or text) or mesh (PLY with faces, OBJ, STL, OFF, GLB)")],
     class_id: Annotated[str, Form(description="class id 0..5 or name, e.g. 'mug'")],
     labels: Annotated[UploadFile | None, File(description="optional ground truth: NPY or text, one 0/1 per point")] = None,
     format: Annotated[Literal["json", "ply"], Query(description="'ply' returns a coloured binary PLY")] = "json",
@@ -200,5 +203,7 @@ async def segment(
     # Serialised here rather than by FastAPI, which would dump the model to a dict and validate
     # every label again against the response schema it was just built from.
     answer = segment_response(result, cls, state.segmenter.card, total, include_points)
-    body = answer.model_dump_json(exclude=None if include_points else {"points"})
+    # fields a request did not ask for stay out, so a point-cloud answer is what it always was
+    omit = {name for name, wanted in (("points", include_points), ("face_labels", answer.face_labels is not None)) if not wanted}
+    body = answer.model_dump_json(exclude=omit or None)
     return Response(body, media_type="application/json")

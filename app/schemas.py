@@ -76,6 +76,9 @@ class SegmentResponse(BaseModel):
         default_factory=list,
         description="the graspable points split into pieces a gripper can take (one mug handle, two scissor rings), largest first",
     )
+    face_labels: list[int] | None = Field(
+        None, description="a mesh upload only: one 0/1 graspable flag per face, in the file's face order (labels are then per vertex)"
+    )
     points: list[list[float]] | None = Field(
         None, description="the received points as [x, y, z], in the upload's frame and order: only with ?include_points=true"
     )
@@ -165,4 +168,5 @@ def segment_response(
             for r in result.regions
         ],
         points=result.points.astype(np.float64).round(6).tolist() if include_points else None,
+        face_labels=result.face_labels.tolist() if result.face_labels is not None else None,
     )

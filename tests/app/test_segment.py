@@ -267,3 +267,23 @@ def test_grasp_regions_come_with_every_answer_and_as_a_ply_property(client):
     ply = _post(client, data, params={"format": "ply"}).content
     assert b"property short region\n" in ply[:400]
     assert len(read_point_cloud(ply, "answer.ply").points) == answer["num_points"]
+
+
+def test_a_mesh_in_every_format_gets_vertex_and_face_labels_that_agree(client):
+    import trimesh
+
+    from tests.model.io.test_mesh import export
+
+    mesh = trimesh.creation.annulus(r_min=0.03, r_max=0.04, height=0.1, sections=24)
+    shares = {}
+    for fmt in ("ply", "obj", "stl", "off", "glb"):
+        r = _post(client, export(mesh, fmt), name=f"mug.{fmt}")
+        assert r.status_code == 200, (fmt, r.text)
+        answer = r.json()
+        assert len(answer["face_labels"]) == len(mesh.faces) and len(answer["labels"]) == answer["num_points"]
+        assert any("labels are per vertex" in w for w in answer["warnings"])
+        shares[fmt] = np.mean(answer["face_labels"])
+    assert max(shares.values()) - min(shares.values()) <= 0.02, shares
+    assert "face_labels" not in _post(client, (EXAMPLES / "mug.ply").read_bytes()).json()  # clouds: unchanged
+    r = _post(client, export(mesh, "stl")[:80] + (10**9).to_bytes(4, "little") + export(mesh, "stl")[84:], name="mug.stl")
+    assert r.status_code == 413 and client.get("/readyz").status_code == 200
