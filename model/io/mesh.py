@@ -143,10 +143,8 @@ def read_mesh(data: bytes, fmt: str, max_points: int) -> Mesh:
     if vertices < 0 or faces < 0:
         raise PointCloudError("malformed", f"the {fmt.upper()} file declares a negative count")
     if vertices > max_points or faces > FACES_PER_POINT * max_points:
-        raise PointCloudError(
-            "too_many_points",
-            f"the {fmt.upper()} file declares {vertices} vertices and {faces} faces; the limits are {max_points} and {FACES_PER_POINT * max_points}",
-        )
+        limits = f"the limits are {max_points} and {FACES_PER_POINT * max_points}"
+        raise PointCloudError("too_many_points", f"the {fmt.upper()} file declares {vertices} vertices and {faces} faces; {limits}")
     binary_stl = fmt == "stl" and not (data.lstrip().startswith(b"solid") and b"facet" in data[:4096])
     if binary_stl and 84 + 50 * faces != len(data):
         raise PointCloudError("malformed", f"the binary STL declares {faces} triangles ({84 + 50 * faces} bytes) but has {len(data)} bytes")
