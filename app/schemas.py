@@ -30,7 +30,8 @@ class GraspRegionOut(BaseModel):
     """One graspable piece (a handle, one ring, one temple), in the upload's frame and units."""
 
     point_count: int
-    centroid: list[float] = Field(description="mean of the region's points")
+    grasp_point: list[float] = Field(description="the region's own point nearest its centroid: a point on the part to grasp at")
+    centroid: list[float] = Field(description="mean of the region's points (inside a handle's or a ring's hole)")
     axes: list[list[float]] = Field(description="unit principal axes (PCA), longest extent first; a gripper closes across the last")
     extents: list[float] = Field(description="the region's length along each axis")
     approach: list[float] = Field(description="unit mean outward surface normal: the direction to approach from")
@@ -159,6 +160,7 @@ def segment_response(
         grasp_regions=[
             GraspRegionOut(
                 point_count=r.point_count,
+                grasp_point=list(r.grasp_point),
                 centroid=list(r.centroid),
                 axes=[list(a) for a in r.axes],
                 extents=list(r.extents),

@@ -8,6 +8,8 @@ touch (scissor rings meet at the pivot, folded temples cross) form one component
 are fewer components than the class has pieces (``ObjectClass.grasp_regions``), the largest is
 split in two by 2-means. Each region is summarised in the upload's own frame and units:
 
+- ``grasp_point``: the region's own point nearest its centroid (a handle's or a ring's centroid
+  lies in its hole, the grasp point on it);
 - ``centroid`` and the principal axes (PCA, longest first) with the extent along each: the axis
   a parallel gripper closes across is usually the last one;
 - ``approach``: the mean outward surface normal of the region, from local PCA normals turned to
@@ -44,6 +46,7 @@ class GraspRegion:
     """One graspable piece, in the upload's frame and units."""
 
     point_count: int
+    grasp_point: tuple[float, float, float]  # the region's point nearest its centroid
     centroid: tuple[float, float, float]
     axes: tuple[tuple[float, float, float], ...]  # unit principal axes, longest extent first
     extents: tuple[float, float, float]  # max - min along each axis
@@ -104,8 +107,10 @@ def _summary(points: np.ndarray, probability: np.ndarray, normals: np.ndarray) -
     norm = float(np.linalg.norm(approach))
     approach = approach / norm if norm > 1e-12 else np.zeros(3)
     r = lambda v: tuple(round(float(x), 6) for x in v)  # noqa: E731
+    nearest = points[int(np.argmin(np.linalg.norm(points - centroid, axis=1)))]
     return GraspRegion(
         point_count=len(points),
+        grasp_point=r(nearest),
         centroid=r(centroid),
         axes=tuple(r(a) for a in axes),
         extents=r(extents),

@@ -23,6 +23,7 @@ def test_each_class_gets_its_pieces_centred_on_the_graspable_part(cls):
         centre = shape.points.mean(axis=0)
         for index, region in enumerate(regions):
             assert labels[tree.query(region.centroid)[1]] == 1, (cls.name, seed, index)
+            assert region_of[tree.query(region.grasp_point)[1]] == index  # a point of the region itself
             assert region.point_count == int((region_of == index).sum())
             assert abs(np.linalg.norm(region.approach) - 1) < 1e-5
             # approached from outside: the approach points away from the object's centre
