@@ -7,12 +7,16 @@ the labels are the ones the service would answer. One JSON per input, shaped lik
 answer, and one summary per shard; a bad file is reported and skipped, and the exit status is 1
 when any file failed.
 
-    graspseg-segment --class mug scans/*.ply --out labels/
-    graspseg-segment --list files.txt --shard-index 3 --shard-count 8 --out labels/
+    graspseg-segment scans/ --class mug --out labels/ --workers 2
+    graspseg-segment --list files.txt --shard-index 3 --shard-count 8 --out labels/ --resume
 
+A folder stands for the files in it (and below it) that /segment reads, by extension, sorted.
 A list has one file per line, optionally followed by its class (``scan_017.pcd mug``); lines
 starting with ``#`` are skipped. ``--shard-index`` defaults to ``$JOB_COMPLETION_INDEX``, the
-index Kubernetes gives each pod of an Indexed Job.
+index Kubernetes gives each pod of an Indexed Job. ``--resume`` skips files whose answer is
+already written (an interrupted run picks up where it stopped); ``--workers`` runs that many
+processes, each with its own copy of the network and one torch thread. Besides the summary, a
+``summary_<shard>.jsonl`` holds one line per file: its status, output and graspable share or error.
 """
 
 from __future__ import annotations
@@ -22,13 +26,20 @@ import json
 import os
 import sys
 from dataclasses import dataclass
+from multiprocessing import Pool
 from pathlib import Path
+
+import torch
+from tqdm import tqdm
 
 from model.classes import UnknownClassError, resolve_class
 from model.inference import ORIENTATIONS, Segmenter
 from model.io.errors import PointCloudError
 from model.pipeline import segment_upload
 from model.weights import DEFAULT_WEIGHTS
+
+
+EXTENSIONS = (".ply", ".pcd", ".npy", ".npz", ".txt", ".xyz", ".csv", ".obj", ".stl", ".off", ".glb")
 
 
 @dataclass(frozen=True)
@@ -45,7 +56,13 @@ class JobListError(ValueError):
 
 def read_jobs(files: list[Path], list_file: Path | None, default_class: str | None) -> list[Job]:
     """Positional files and the list's lines, in order; every one must end up with a class."""
-    entries: list[tuple[str, str | None, str]] = [(str(f), None, f"argument {f}") for f in files]
+    entries: list[tuple[str, str | None, str]] = []
+    for f in files:
+        if f.is_dir():
+            found = sorted(p for p in f.rglob("*") if p.is_file() and p.suffix.lower() in EXTENSIONS)
+            entries += [(str(p), None, f"folder {f}") for p in found]
+        else:
+            entries.append((str(f), None, f"argument {f}"))
     if list_file is not None:
         for number, line in enumerate(list_file.read_text().splitlines(), 1):
             line = line.strip()
@@ -109,18 +126,39 @@ def output_name(job: Job, index: int) -> str:
     return f"{index:06d}_{job.path.stem}.json"
 
 
+_WORKER: dict = {}
+
+
+def _start_worker(weights: Path, threads: int) -> None:
+    torch.set_num_threads(threads)
+    _WORKER["segmenter"] = Segmenter.from_file(weights)
+
+
+def _run(task: tuple[Job, Path, str, int, int]) -> dict:
+    """One file in a worker: its answer written, and its line of the JSONL summary."""
+    job, out, orientation, views, max_points = task
+    try:
+        answer = label_file(_WORKER["segmenter"], job, orientation, views, max_points)
+    except (PointCloudError, OSError) as exc:
+        return {"file": str(job.path), "status": "failed", "error": str(exc)}
+    out.write_text(json.dumps(answer))
+    return {"file": str(job.path), "status": "labelled", "output": out.name, "graspable_fraction": answer["graspable_fraction"]}
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Label point-cloud files offline with the shipped model, as /segment would.")
-    parser.add_argument("files", nargs="*", type=Path, help="files to label (any format /segment reads)")
+    parser = argparse.ArgumentParser(description="Label point-cloud and mesh files offline with the shipped model, as /segment would.")
+    parser.add_argument("files", nargs="*", type=Path, help="files or folders to label (any format /segment reads)")
     parser.add_argument("--list", type=Path, help="a file of 'PATH [CLASS]' lines")
     parser.add_argument("--class", dest="class_name", help="class of every file that names none (id or name)")
-    parser.add_argument("--out", type=Path, required=True, help="folder for one JSON per file and the shard's summary")
+    parser.add_argument("--out", type=Path, required=True, help="folder for one JSON per file and the shard's summaries")
     parser.add_argument("--weights", type=Path, default=Path(os.environ.get("GRASPSEG_WEIGHTS", DEFAULT_WEIGHTS)))
     parser.add_argument("--orientation", choices=ORIENTATIONS, default="up")
     parser.add_argument("--views", type=int, default=1)
     parser.add_argument("--max-points", type=int, default=500_000)
     parser.add_argument("--shard-index", type=int, default=int(os.environ.get("JOB_COMPLETION_INDEX", "0")))
     parser.add_argument("--shard-count", type=int, default=1)
+    parser.add_argument("--workers", type=int, default=1, help="processes, one torch thread each (1: this process, 2 threads)")
+    parser.add_argument("--resume", action="store_true", help="skip files whose answer is already in --out")
     args = parser.parse_args(argv)
     try:
         jobs = read_jobs(args.files, args.list, args.class_name)
@@ -128,22 +166,30 @@ def main(argv: list[str] | None = None) -> int:
         mine = shard(jobs, args.shard_index, args.shard_count)
     except (JobListError, OSError) as exc:
         parser.error(str(exc))
-    segmenter = Segmenter.from_file(args.weights)
     args.out.mkdir(parents=True, exist_ok=True)
-    failed: dict[str, str] = {}
-    for job in mine:
-        try:
-            answer = label_file(segmenter, job, args.orientation, args.views, args.max_points)
-        except (PointCloudError, OSError) as exc:
-            failed[str(job.path)] = str(exc)
-            print(f"{job.path}: {exc}", file=sys.stderr)
-            continue
-        (args.out / output_name(job, positions[id(job)])).write_text(json.dumps(answer))
+    outputs = {id(job): args.out / output_name(job, positions[id(job)]) for job in mine}
+    lines = [
+        {"file": str(j.path), "status": "skipped", "output": outputs[id(j)].name} for j in mine if args.resume and outputs[id(j)].exists()
+    ]
+    todo = [j for j in mine if not (args.resume and outputs[id(j)].exists())]
+    tasks = [(job, outputs[id(job)], args.orientation, args.views, args.max_points) for job in todo]
+    progress = {"total": len(tasks), "unit": "file", "desc": f"shard {args.shard_index}"}
+    if args.workers > 1:
+        with Pool(args.workers, initializer=_start_worker, initargs=(args.weights, 1)) as pool:
+            lines += list(tqdm(pool.imap(_run, tasks), **progress))
+    else:
+        _start_worker(args.weights, 2)
+        lines += [_run(task) for task in tqdm(tasks, **progress)]
+    failed = {line["file"]: line["error"] for line in lines if line["status"] == "failed"}
+    for path, error in failed.items():
+        print(f"{path}: {error}", file=sys.stderr)
+    (args.out / f"summary_{args.shard_index:04d}.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
     summary = {
         "shard": args.shard_index,
         "shards": args.shard_count,
         "files": len(mine),
-        "labelled": len(mine) - len(failed),
+        "labelled": sum(line["status"] == "labelled" for line in lines),
+        "skipped": sum(line["status"] == "skipped" for line in lines),
         "failed": failed,
     }
     (args.out / f"summary_{args.shard_index:04d}.json").write_text(json.dumps(summary, indent=2))

@@ -65,3 +65,23 @@ def test_two_shards_label_every_file_as_the_service_path_does_and_report_the_bad
         expected = segment_upload(segmenter, resolve_class(cls), source.read_bytes(), source.name).segmentation.labels
         assert answer["num_points"] == len(expected) and np.array_equal(answer["labels"], expected)
         assert answer["model"]["sha256"] == segmenter.card.sha256
+
+
+def test_a_folder_with_workers_then_a_resume_that_skips_what_is_done(tmp_path, random_weights):
+    scans = tmp_path / "scans"
+    (scans / "deeper").mkdir(parents=True)
+    (scans / "a_mug.ply").write_bytes((EXAMPLES / "mug.ply").read_bytes())
+    (scans / "deeper" / "b_knife.npy").write_bytes((EXAMPLES / "knife.npy").read_bytes())
+    (scans / "notes.md").write_text("not a cloud")
+    out = tmp_path / "out"
+    common = [str(scans), "--class", "mug", "--out", str(out), "--weights", str(random_weights)]
+    assert main([*common, "--workers", "2"]) == 0
+    lines = [json.loads(line) for line in (out / "summary_0000.jsonl").read_text().splitlines()]
+    assert sorted(line["file"] for line in lines) == [str(scans / "a_mug.ply"), str(scans / "deeper" / "b_knife.npy")]
+    assert all(line["status"] == "labelled" and 0 <= line["graspable_fraction"] <= 1 for line in lines)
+    single = segment_upload(Segmenter.from_file(random_weights), resolve_class("mug"), (EXAMPLES / "mug.ply").read_bytes(), "mug.ply")
+    assert json.loads((out / "000000_a_mug.json").read_text())["labels"] == single.segmentation.labels.tolist()
+    (out / "000001_b_knife.json").unlink()  # as if the run had stopped before this file
+    assert main([*common, "--resume"]) == 0
+    summary = json.loads((out / "summary_0000.json").read_text())
+    assert summary["skipped"] == 1 and summary["labelled"] == 1 and (out / "000001_b_knife.json").exists()
