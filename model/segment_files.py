@@ -38,7 +38,6 @@ from model.io.errors import PointCloudError
 from model.pipeline import segment_upload
 from model.weights import DEFAULT_WEIGHTS
 
-
 EXTENSIONS = (".ply", ".pcd", ".npy", ".npz", ".txt", ".xyz", ".csv", ".obj", ".stl", ".off", ".glb")
 
 
