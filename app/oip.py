@@ -164,7 +164,8 @@ def model_metadata(request: Request, name: str):
 def _tensor(inp: RequestInput, dtype: type, width: int | None, max_points: int) -> np.ndarray:
     """A request tensor as an array of its declared shape, checked before it is built."""
     count = int(np.prod(inp.shape)) if inp.shape else 0
-    if any(d < 0 for d in inp.shape) or (width is not None and (len(inp.shape) != 2 or inp.shape[1] != width)):
+    wrong = len(inp.shape) != 1 if width is None else (len(inp.shape) != 2 or inp.shape[1] != width)
+    if any(d < 0 for d in inp.shape) or wrong:
         want = f"[N, {width}]" if width is not None else "[N]"
         raise OipError(400, f"input '{inp.name}' must have shape {want}, got {inp.shape}")
     if (count // (width or 1)) > max_points:

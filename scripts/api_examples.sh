@@ -24,7 +24,7 @@ run() {  # run SHOWN-COMMAND curl-args...
 run "curl -s localhost:8000/readyz" "$BASE/readyz"
 run "curl -s localhost:8000/classes" "$BASE/classes"
 run "curl -s -F file=@examples/mug.ply -F class_id=mug localhost:8000/segment" -F file=@examples/mug.ply -F class_id=mug "$BASE/segment"
-run "curl -s -F file=@examples/knife.npy -F class_id=3 -F labels=@examples/knife_labels.txt localhost:8000/segment" \
-  -F file=@examples/knife.npy -F class_id=3 -F labels=@examples/knife_labels.txt "$BASE/segment"
 run "curl -s -F file=@examples/mug.ply -F class_id=cup localhost:8000/segment" -F file=@examples/mug.ply -F class_id=cup "$BASE/segment"
 echo "\$ curl -s -F file=@examples/mug.ply -F class_id=4 'localhost:8000/segment?format=ply' -o mug_segmented.ply"
+echo "\$ graspseg-client segment examples/knife.npy --class knife --labels examples/knife_labels.txt"
+"$(dirname "$PY")/graspseg-client" --url "$BASE" segment examples/knife.npy --class knife --labels examples/knife_labels.txt
