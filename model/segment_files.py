@@ -25,7 +25,7 @@ import argparse
 import json
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -109,6 +109,7 @@ def label_file(segmenter: Segmenter, job: Job, orientation: str, views: int, max
         "labels": seg.labels.astype(int).tolist(),
         "graspable_probability": [round(float(p), 4) for p in seg.probability],
         "graspable_fraction": float(seg.labels.mean()),
+        "grasp_regions": [asdict(region) for region in result.regions],
         "iou": None
         if result.iou is None
         else {"graspable": result.iou.graspable, "non_graspable": result.iou.non_graspable, "mean": result.iou.mean},

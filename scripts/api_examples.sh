@@ -22,7 +22,6 @@ run() {  # run SHOWN-COMMAND curl-args...
   curl -s "$@" | shorten
 }
 run "curl -s localhost:8000/readyz" "$BASE/readyz"
-run "curl -s localhost:8000/classes" "$BASE/classes"
 run "curl -s -F file=@examples/mug.ply -F class_id=mug localhost:8000/segment" -F file=@examples/mug.ply -F class_id=mug "$BASE/segment"
 run "curl -s -F file=@examples/mug.ply -F class_id=cup localhost:8000/segment" -F file=@examples/mug.ply -F class_id=cup "$BASE/segment"
 echo "\$ curl -s -F file=@examples/mug.ply -F class_id=4 'localhost:8000/segment?format=ply' -o mug_segmented.ply"

@@ -65,6 +65,7 @@ def test_two_shards_label_every_file_as_the_service_path_does_and_report_the_bad
         expected = segment_upload(segmenter, resolve_class(cls), source.read_bytes(), source.name).segmentation.labels
         assert answer["num_points"] == len(expected) and np.array_equal(answer["labels"], expected)
         assert answer["model"]["sha256"] == segmenter.card.sha256
+        assert sum(r["point_count"] for r in answer["grasp_regions"]) <= sum(answer["labels"])
 
 
 def test_a_folder_with_workers_then_a_resume_that_skips_what_is_done(tmp_path, random_weights):
