@@ -63,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
         with sync_playwright() as playwright:
             browser = launch_browser(playwright)
             page = browser.new_page(viewport={"width": 1280, "height": 720})
+            segment_in_page(page, f"http://127.0.0.1:{port}", ROOT / "examples" / "mug.ply", "mug")  # warm-up
             segment_in_page(page, f"http://127.0.0.1:{port}", ROOT / "examples" / "mug.ply", "mug")
             page.wait_for_timeout(500)  # a few animation frames
             page.screenshot(path=str(args.out))

@@ -78,7 +78,9 @@ function drawRegions(a) {
     const centre = new THREE.Vector3(...r.centroid);
     const size = Math.max(...r.extents);
     const approach = new THREE.Vector3(...r.approach);
-    regionMarks.add(new THREE.ArrowHelper(approach, centre.clone().addScaledVector(approach, size), size, 0x1f5fbf, size / 4, size / 8));
+    // the way in: an arrow from outside that ends on the grasp point
+    const start = new THREE.Vector3(...r.grasp_point).addScaledVector(approach, size);
+    regionMarks.add(new THREE.ArrowHelper(approach.clone().negate(), start, size, 0x1f5fbf, size / 4, size / 8));
     r.axes.forEach((axis, i) => {
       const half = new THREE.Vector3(...axis).multiplyScalar(Math.max(r.extents[i], size / 20) / 2);
       const line = new THREE.BufferGeometry().setFromPoints([centre.clone().sub(half), centre.clone().add(half)]);
