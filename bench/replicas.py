@@ -90,18 +90,8 @@ def start_nginx(upstream_ports: list[int], port: int, tmp: Path) -> subprocess.P
     conf = tmp / "nginx.conf"
     conf.write_text(NGINX_CONF.format(tmp=tmp, servers=servers, port=port, user=user))
     proc = subprocess.Popen([nginx_binary(), "-c", str(conf), "-p", str(tmp)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 20
-    while time.time() < deadline:
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=2).status_code == 200:
-                return proc
-        except httpx.HTTPError:
-            pass
-        if proc.poll() is not None:
-            raise RuntimeError(f"nginx exited: {(tmp / 'error.log').read_text() if (tmp / 'error.log').exists() else ''}")
-        time.sleep(0.2)
-    proc.kill()
-    raise RuntimeError("nginx never answered")
+    log = tmp / "error.log"
+    return soak.wait_ready(proc, f"http://127.0.0.1:{port}/readyz", 20, "nginx", lambda: log.read_text() if log.exists() else "")
 
 
 def load(base: str, seconds: float, concurrency: int, events: list[tuple[float, str, object]]) -> dict:

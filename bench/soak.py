@@ -222,18 +222,23 @@ def start_server(weights: Path | None, port: int, settings: dict[str, str] | Non
     if weights:
         env["GRASPSEG_WEIGHTS"] = str(weights)
     proc = subprocess.Popen([sys.executable, "-m", "app"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
+    return wait_ready(proc, f"http://127.0.0.1:{port}/readyz", 120, "the server")
+
+
+def wait_ready(proc: subprocess.Popen, url: str, seconds: float, what: str, why_exited=lambda: "") -> subprocess.Popen:
+    """``proc`` once ``url`` answers 200; killed, with an error, if it exits or ``seconds`` pass."""
+    deadline = time.time() + seconds
     while time.time() < deadline:
         try:
-            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=1).status_code == 200:
+            if httpx.get(url, timeout=1).status_code == 200:
                 return proc
         except httpx.HTTPError:
             pass
         if proc.poll() is not None:
-            raise RuntimeError("the server exited during start-up")
+            raise RuntimeError(f"{what} exited during start-up {why_exited()}".strip())
         time.sleep(0.3)
     proc.kill()
-    raise RuntimeError("the server never became ready")
+    raise RuntimeError(f"{what} never became ready")
 
 
 def main(argv: list[str] | None = None) -> int:
