@@ -88,7 +88,7 @@ def _declared(data: bytes, fmt: str) -> tuple[int, int]:
                 vertices = int(words[2]) if words[2].isdigit() else -1
         return vertices, _ply_faces(data[: 1 << 16]) or 0
     if fmt == "stl":
-        if data.lstrip().startswith(b"solid") and b"facet" in data[:4096]:
+        if data[:4096].lstrip().startswith(b"solid") and b"facet" in data[:4096]:
             faces = data.count(b"facet normal")
         else:
             faces = struct.unpack("<I", data[80:84])[0]
@@ -145,7 +145,7 @@ def read_mesh(data: bytes, fmt: str, max_points: int) -> Mesh:
     if vertices > max_points or faces > FACES_PER_POINT * max_points:
         limits = f"the limits are {max_points} and {FACES_PER_POINT * max_points}"
         raise PointCloudError("too_many_points", f"the {fmt.upper()} file declares {vertices} vertices and {faces} faces; {limits}")
-    binary_stl = fmt == "stl" and not (data.lstrip().startswith(b"solid") and b"facet" in data[:4096])
+    binary_stl = fmt == "stl" and not (data[:4096].lstrip().startswith(b"solid") and b"facet" in data[:4096])
     if binary_stl and 84 + 50 * faces != len(data):
         raise PointCloudError("malformed", f"the binary STL declares {faces} triangles ({84 + 50 * faces} bytes) but has {len(data)} bytes")
     try:
