@@ -27,3 +27,5 @@ run "curl -s -F file=@examples/mug.ply -F class_id=cup localhost:8000/segment" -
 echo "\$ curl -s -F file=@examples/mug.ply -F class_id=4 'localhost:8000/segment?format=ply' -o mug_segmented.ply"
 echo "\$ graspseg-client segment examples/knife.npy --class knife --labels examples/knife_labels.txt"
 "$(dirname "$PY")/graspseg-client" --url "$BASE" segment examples/knife.npy --class knife --labels examples/knife_labels.txt
+echo "\$ graspseg-segment examples/mug.ply --class mug --out labels/"
+"$(dirname "$PY")/graspseg-segment" examples/mug.ply --class mug --out "$(mktemp -d)" 2>/dev/null
