@@ -23,6 +23,7 @@ none in practice.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
@@ -149,33 +150,21 @@ def upstream_errors(log: Path) -> dict[str, int]:
     return {name: text.count(needle) for name, needle in causes.items()}
 
 
-def run(weights: Path | None, seconds: float, concurrency: int, throughput_seconds: float) -> dict:
-    """Three replicas behind nginx: a drain at a third of the run, a kill at two thirds."""
+@contextlib.contextmanager
+def cluster(weights: Path | None, count: int, threads: int):
+    """``count`` replicas (``threads`` torch threads each) behind nginx; yields (base URL, the
+    replicas' processes, nginx's error log) and stops them all afterwards."""
     tmp = Path(tempfile.mkdtemp(prefix="graspseg-nginx-"))
-    ports = [soak.free_port() for _ in range(3)]
+    ports = [soak.free_port() for _ in range(count)]
     front = soak.free_port()
-    env = {"GRASPSEG_TORCH_THREADS": "1"}  # three replicas share the cores
-    replicas = [soak.start_server(weights, p, env) for p in ports]
-    nginx = None
+    procs = []
     try:
-        nginx = start_nginx(ports, front, tmp)
-        base = f"http://127.0.0.1:{front}"
-        drained, killed = replicas[0], replicas[1]
-        report = load(
-            base,
-            seconds,
-            concurrency,
-            [(seconds / 3, "after_drain", lambda: drained.send_signal(signal.SIGTERM)), (2 * seconds / 3, "after_kill", killed.kill)],
-        )
-        report["drained_replica_exit"] = drained.wait(60)
-        report["killed_replica_exit"] = killed.wait(10)
-        report["replicas"] = 3
-        report["nginx_upstream_errors"] = upstream_errors(tmp / "error.log")
-        if throughput_seconds > 0:
-            report["throughput"] = throughput(weights, throughput_seconds, concurrency)
-        return report
+        procs += [soak.start_server(weights, p, {"GRASPSEG_TORCH_THREADS": str(threads)}) for p in ports]
+        replicas = list(procs)
+        procs.append(start_nginx(ports, front, tmp))
+        yield f"http://127.0.0.1:{front}", replicas, tmp / "error.log"
     finally:
-        for proc in replicas + ([nginx] if nginx else []):
+        for proc in procs:
             if proc.poll() is None:
                 proc.terminate()
                 try:
@@ -185,27 +174,33 @@ def run(weights: Path | None, seconds: float, concurrency: int, throughput_secon
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def run(weights: Path | None, seconds: float, concurrency: int, throughput_seconds: float) -> dict:
+    """Three replicas behind nginx (one torch thread each: they share the cores): a drain at a
+    third of the run, a kill at two thirds; then, once they are gone, the throughput."""
+    with cluster(weights, 3, 1) as (base, replicas, log):
+        drained, killed = replicas[0], replicas[1]
+        events = [(seconds / 3, "after_drain", lambda: drained.send_signal(signal.SIGTERM)), (2 * seconds / 3, "after_kill", killed.kill)]
+        report = load(base, seconds, concurrency, events)
+        report["drained_replica_exit"] = drained.wait(60)
+        report["killed_replica_exit"] = killed.wait(10)
+        report["replicas"] = 3
+        report["nginx_upstream_errors"] = upstream_errors(log)
+    if throughput_seconds > 0:
+        report["throughput"] = throughput(weights, throughput_seconds, concurrency)
+    return report
+
+
 def throughput(weights: Path | None, seconds: float, concurrency: int) -> dict:
     """Requests per second through nginx with 1 replica (2 torch threads) and 3 (1 thread each)."""
     out = {}
-    for count, threads in ((1, "2"), (3, "1")):
-        tmp = Path(tempfile.mkdtemp(prefix="graspseg-nginx-"))
-        ports = [soak.free_port() for _ in range(count)]
-        front = soak.free_port()
-        replicas = [soak.start_server(weights, p, {"GRASPSEG_TORCH_THREADS": threads}) for p in ports]
-        nginx = start_nginx(ports, front, tmp)
-        try:
-            load(f"http://127.0.0.1:{front}", 3, concurrency, [])  # warm-up
-            result = load(f"http://127.0.0.1:{front}", seconds, concurrency, [])
-            out[f"{count}_replica{'s' if count > 1 else ''}"] = {
-                "throughput_rps": result["throughput_rps"],
-                "failed": result["windows"]["before"]["failed"],
-            }
-        finally:
-            for proc in replicas + [nginx]:
-                proc.terminate()
-                proc.wait(30)
-            shutil.rmtree(tmp, ignore_errors=True)
+    for count, threads in ((1, 2), (3, 1)):
+        with cluster(weights, count, threads) as (base, _, _):
+            load(base, 3, concurrency, [])  # warm-up
+            result = load(base, seconds, concurrency, [])
+        out[f"{count}_replica{'s' if count > 1 else ''}"] = {
+            "throughput_rps": result["throughput_rps"],
+            "failed": result["windows"]["before"]["failed"],
+        }
     return out
 
 
