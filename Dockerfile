@@ -36,6 +36,7 @@ COPY weights/graspseg_dgcnn.pt weights/graspseg_dgcnn.json /srv/graspseg/weights
 ENV PATH=/opt/venv/bin:$PATH \
     PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
+    NUMBA_CACHE_DIR=/tmp/numba-cache \
     GRASPSEG_HOST=0.0.0.0 \
     GRASPSEG_PORT=8000 \
     GRASPSEG_WEIGHTS=/srv/graspseg/weights/graspseg_dgcnn.pt

@@ -7,7 +7,9 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 # the version the exported card records: set it for a new release (make export VERSION=1.3.0)
-VERSION ?= 1.2.0
+VERSION ?= 1.3.0
+# the surface graph the card serves for mesh neighbourhoods (model.geometry.neighbourhood.GRAPHS)
+GRAPH ?= tangent
 
 .PHONY: install run test test-quick lint image vendor screenshot smoke dataset preview train finetune export evaluate protocols baselines export-baselines report bench openapi examples neighbourhoods clean
 
@@ -58,7 +60,7 @@ finetune: dataset  ## the shipped weights fine-tuned by the shipped fine-tune re
 	$(BIN)/graspseg-train configs/graspseg_dgcnn_finetune.toml $(ARGS)
 
 export: dataset  ## $(RUN)'s best epoch to weights/graspseg_dgcnn.pt and its card, then its test metrics
-	$(BIN)/graspseg-export $(RUN)/best.pt --out weights/graspseg_dgcnn.pt --version $(VERSION)
+	$(BIN)/graspseg-export $(RUN)/best.pt --out weights/graspseg_dgcnn.pt --version $(VERSION) --graph $(GRAPH)
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --protocols all --write-card
 
 evaluate: install  ## the served weights on the test sets (cached by sha256)
@@ -89,8 +91,8 @@ openapi: install
 examples: install
 	$(BIN)/graspseg-examples --out examples
 
-neighbourhoods: install  ## the neighbourhood comparison in docs/neighbourhoods.md
-	$(BIN)/python bench/neighbourhoods.py --out docs/neighbourhoods.md
+neighbourhoods: dataset  ## the neighbourhood comparison in docs/neighbourhoods.md (about 30 min)
+	$(BIN)/python bench/neighbourhoods.py --served --out docs/neighbourhoods.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -1,15 +1,20 @@
 """Compare neighbourhood methods for the spatial-transform block and write docs/neighbourhoods.md.
 
-    python bench/neighbourhoods.py [--per-class 3] [--out docs/neighbourhoods.md]
+    python bench/neighbourhoods.py [--per-class 3] [--served] [--out docs/neighbourhoods.md]
 
 Methods: Euclidean k-NN; rings over a raw 3-D Delaunay graph; rings over the Delaunay graph
-pruned by the alpha rule (what ships); rings over an Open3D ball-pivoting mesh, when open3d is
-installed (it is not a project dependency: ``pip install open3d`` to include it).
+pruned by the alpha rule; rings over the tangent-plane Delaunay graph with the same rule; rings
+over an Open3D ball-pivoting mesh, when open3d is installed (it is not a project dependency:
+``pip install open3d`` to include it).
 
 Quality: on shapes thinned by the uneven-density field, the share of neighbour pairs whose
 distance along the true surface is over twice their straight-line distance (shortcuts across
 gaps: mug handle to body, inner to outer wall, between scissor blades). The true surface
 distance is a shortest path over a dense sample of the generating mesh.
+
+``--served`` adds what decides between them for the shipped weights: the served gmIoU on the
+validation split (as stored, thinned by uneven density, and sent by each client protocol of
+``model.data.protocols``) with each way of building the transform block's neighbours.
 """
 
 from __future__ import annotations
@@ -73,7 +78,8 @@ def methods() -> dict[str, Callable[[np.ndarray], np.ndarray]]:
     out = {
         "k-NN (Euclidean)": lambda p: knn_indices(p, K),
         "Delaunay, raw (scipy)": raw_delaunay,
-        "Delaunay + alpha rule (scipy, shipped)": lambda p: neighbourhood(p, K, "mesh").indices,
+        "Delaunay + alpha rule (scipy)": lambda p: neighbourhood(p, K, "mesh", graph="delaunay").indices,
+        "tangent-plane Delaunay + alpha rule (numba)": lambda p: neighbourhood(p, K, "mesh", graph="tangent").indices,
     }
     bpa = ball_pivoting()
     if bpa is not None:
@@ -130,11 +136,50 @@ def robustness(fn: Callable[[np.ndarray], np.ndarray]) -> str:
     return "all pass" if not failed else "fails: " + ", ".join(failed)
 
 
+SERVED = {  # name in the table: (method, graph)
+    "Delaunay + alpha rule": ("mesh", "delaunay"),
+    "tangent-plane Delaunay + alpha rule": ("mesh", "tangent"),
+    "k-NN (Euclidean)": ("knn", "delaunay"),
+}
+
+
+def served_table(data: Path) -> list[str]:
+    """Served gmIoU of the shipped weights on validation with each neighbourhood (the network
+    was trained on the 3-D Delaunay one)."""
+    from model.data.dataset import load_split, make_variant
+    from model.evaluation import protocols
+    from model.evaluation.evaluate import segmenter_for, served_scores
+    from model.weights import DEFAULT_WEIGHTS
+
+    val = load_split(data / "val.npz")
+    sets = {"val": val, "val, uneven density": make_variant("uneven_density", val)}
+    objects = list(protocols.synthetic_objects(val))
+    names = list(sets) + list(protocols.PROTOCOLS)
+    lines = ["| neighbourhood | mesh stage ms, median | " + " | ".join(names) + " |", "|---" * (len(names) + 2) + "|"]
+    for label, (method, graph) in SERVED.items():
+        segmenter = segmenter_for(DEFAULT_WEIGHTS)
+        segmenter.method, segmenter.graph = method, graph
+        cells = [served_scores(segmenter, split, name, None)[0].gmiou for name, split in sets.items()]
+        cells += [protocols.score_protocol(segmenter, objects, p, progress=False).scores.gmiou for p in protocols.PROTOCOLS]
+        probe = val.points[int(np.flatnonzero(val.class_ids == 4)[0])].astype(np.float64)
+        timings = []
+        for _ in range(23):
+            t0 = time.perf_counter()
+            neighbourhood(probe, K, method, graph=graph)
+            timings.append(1000 * (time.perf_counter() - t0))
+        lines.append(f"| {label} | {statistics.median(timings[3:]):.1f} | " + " | ".join(f"{c:.2f}" for c in cells) + " |")
+        print(lines[-1], flush=True)
+    return lines
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--per-class", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("docs/neighbourhoods.md"))
+    parser.add_argument("--served", action="store_true", help="also score the shipped weights on validation with each")
+    parser.add_argument("--data", type=Path, default=Path("data"))
     args = parser.parse_args(argv)
+    served = served_table(args.data) if args.served else []
     ms = methods()
     times: dict[str, list[float]] = {m: [] for m in ms}
     shares: dict[str, list[float]] = {m: [] for m in ms}
@@ -169,7 +214,8 @@ def main(argv: list[str] | None = None) -> None:
     notes = {
         "k-NN (Euclidean)": ("scipy (BSD-3), already a dependency", "none"),
         "Delaunay, raw (scipy)": ("scipy / qhull (BSD-3 / qhull licence), already a dependency", "none"),
-        "Delaunay + alpha rule (scipy, shipped)": ("scipy / qhull (BSD-3 / qhull licence), already a dependency", "none"),
+        "Delaunay + alpha rule (scipy)": ("scipy / qhull (BSD-3 / qhull licence), already a dependency", "none"),
+        "tangent-plane Delaunay + alpha rule (numba)": ("numba (BSD-2): 50 MB with llvmlite", "none"),
         "ball pivoting (Open3D)": ("open3d (MIT): 400 MB wheel, ~0.9 GB installed, plus dash/plotly to import", "open3d"),
     }
     lines = [
@@ -199,9 +245,21 @@ def main(argv: list[str] | None = None) -> None:
         "Not measured: Point2Mesh (the paper's choice) optimises a network per shape for minutes on a GPU and "
         "cannot answer a request; PyMeshLab's ball pivoting is GPL-3 and was not installed.",
         "",
-        "The shipped method falls back to k-NN (and says so in the response's `warnings`) when qhull cannot "
-        "triangulate the input; with qhull's joggle option that did not happen on any input above.",
+        "Both mesh methods fall back to k-NN (and say so in the response's `warnings`) when the input cannot be "
+        "meshed (all points identical, fewer than five); with qhull's joggle option the 3-D Delaunay never failed on "
+        "the inputs above.",
     ]
+    if served:
+        lines += [
+            "",
+            "## Served quality with the shipped weights",
+            "",
+            "Served gmIoU of the shipped weights (trained on the 3-D Delaunay neighbours) on the validation split, "
+            "with each way of building the spatial-transform block's neighbours; the protocols are "
+            "`model.data.protocols`'. The mesh stage time is the median of 20 calls on one 2,048-point mug.",
+            "",
+            *served,
+        ]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -22,6 +22,9 @@ class NeighbourhoodCard(BaseModel):
 
     method: Literal["knn", "mesh"]
     alpha: float = Field(2.0, gt=0)
+    # how "mesh" builds its surface graph (model.geometry.neighbourhood); cards written before
+    # the tangent-plane graph existed meant the 3-D Delaunay one
+    graph: Literal["delaunay", "tangent"] = "delaunay"
 
 
 class PoseCard(BaseModel):

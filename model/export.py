@@ -18,7 +18,7 @@ from pathlib import Path
 import torch
 
 from model.classes import CLASSES
-from model.geometry.neighbourhood import MAX_RINGS, SPACING_NEIGHBOURS
+from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
@@ -163,6 +163,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--name", default=MODEL_NAME, help="model name in the card (baselines: e.g. graspseg-pointnet)")
     parser.add_argument("--data", type=Path, default=Path("data"), help="where the training split is (for the up-axis prior)")
     parser.add_argument(
+        "--graph",
+        choices=GRAPHS,
+        default=None,
+        help="the surface graph served for mesh neighbourhoods (default: the one the checkpoint was trained on); the card "
+        "records it beside the training config's",
+    )
+    parser.add_argument(
         "--smoothing",
         default=SERVED_SMOOTHING.spec(),
         help="the smoothing along the mesh served after the network, K,BLEND,ROUNDS (default: %(default)s, "
@@ -183,6 +190,7 @@ def main(argv: list[str] | None = None) -> None:
         "neighbourhood": {
             "method": config["neighbourhood"],
             "alpha": 2.0,
+            "graph": args.graph or config.get("graph", "delaunay"),
             "spacing_neighbours": SPACING_NEIGHBOURS,
             "max_rings": MAX_RINGS,
         },

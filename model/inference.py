@@ -75,6 +75,7 @@ class Segmenter:
         self.k = card.k
         self.method = card.neighbourhood.method
         self.alpha = card.neighbourhood.alpha
+        self.graph = card.neighbourhood.graph
         recorded = card.as_dict()  # the rules read their own sections, as the card checked them
         self.up_prior = UpPrior.from_card(recorded)
         self.smoothing = MeshSmoothing.from_card(recorded)
@@ -105,7 +106,7 @@ class Segmenter:
             frames, ups = candidate_frames(unit)
         t1 = time.perf_counter()
         # Mesh neighbourhoods depend on distances only, so one serves every pose and view.
-        nb = neighbourhood(frames[0], self.k, self.method, self.alpha)
+        nb = neighbourhood(frames[0], self.k, self.method, self.alpha, self.graph)
         t2 = time.perf_counter()
         cls, nbr = np.array([class_id]), nb.indices[None]
         probs = graspable_probability(self.forward, frames, cls, nbr)

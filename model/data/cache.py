@@ -19,14 +19,21 @@ from model.data.dataset import Split, perturb_shape
 from model.geometry.neighbourhood import neighbourhood
 
 
-def _one(args: tuple[np.ndarray, int, str]) -> np.ndarray:
-    points, k, method = args
-    return neighbourhood(points, k, method).indices.astype(np.int16)
+def _one(args: tuple[np.ndarray, int, str, str]) -> np.ndarray:
+    points, k, method, graph = args
+    return neighbourhood(points, k, method, graph=graph).indices.astype(np.int16)
 
 
-def compute_neighbourhoods(points: np.ndarray, k: int, method: str, workers: int = 2, desc: str = "neighbours") -> np.ndarray:
+def _tag(method: str, graph: str) -> str:
+    """The neighbourhood's part of a cache file name (the 3-D Delaunay graph's files keep theirs)."""
+    return method if method != "mesh" or graph == "delaunay" else f"{method}-{graph}"
+
+
+def compute_neighbourhoods(
+    points: np.ndarray, k: int, method: str, workers: int = 2, desc: str = "neighbours", graph: str = "delaunay"
+) -> np.ndarray:
     """(S, N, 3) -> (S, N, k) int16 neighbour indices, in parallel over shapes."""
-    jobs = [(p, k, method) for p in points]
+    jobs = [(p, k, method, graph) for p in points]
     if workers <= 1:
         return np.stack([_one(j) for j in tqdm(jobs, desc=desc, unit="shape")])
     with Pool(workers) as pool:
@@ -42,13 +49,13 @@ class CachedSubsets:
 
 
 def cached_subsets(
-    split: Split, name: str, points: int, variants: int, k: int, method: str, cache_dir: Path, seed: int = 0
+    split: Split, name: str, points: int, variants: int, k: int, method: str, cache_dir: Path, seed: int = 0, graph: str = "delaunay"
 ) -> CachedSubsets:
     """``variants`` random subsets of ``points`` points per shape (all points if equal)."""
     n_all = split.points.shape[1]
     if points >= n_all:
         variants = 1
-    path = cache_dir / f"{name}_{split.fingerprint()}_{method}_p{points}_v{variants}_k{k}_s{seed}.npz"
+    path = cache_dir / f"{name}_{split.fingerprint()}_{_tag(method, graph)}_p{points}_v{variants}_k{k}_s{seed}.npz"
     if path.exists():
         with np.load(path) as z:
             return CachedSubsets(z["subsets"], z["neighbours"])
@@ -62,7 +69,7 @@ def cached_subsets(
     flat = subsets.reshape(-1, subsets.shape[-1])
     shape_index = np.repeat(np.arange(len(split)), subsets.shape[1])
     clouds = split.points[shape_index[:, None], flat]
-    neighbours = compute_neighbourhoods(clouds, k, method, desc=f"{name} {method} {points}")
+    neighbours = compute_neighbourhoods(clouds, k, method, desc=f"{name} {method} {points}", graph=graph)
     neighbours = neighbours.reshape(len(split), subsets.shape[1], points, k)
     cache_dir.mkdir(parents=True, exist_ok=True)
     np.savez(path, subsets=subsets.astype(np.int16), neighbours=neighbours)
@@ -79,10 +86,12 @@ class CachedClouds:
     neighbours: np.ndarray
 
 
-def cached_resampled(split: Split, name: str, kinds: list[str], k: int, method: str, cache_dir: Path, seed: int = 0) -> CachedClouds:
+def cached_resampled(
+    split: Split, name: str, kinds: list[str], k: int, method: str, cache_dir: Path, seed: int = 0, graph: str = "delaunay"
+) -> CachedClouds:
     """One cloud per shape and kind (``"resample"``, ``"uneven_density"``, ``"partial_view"``),
     so training sees the density and occlusion a real scan has, fixed per run for the cache."""
-    path = cache_dir / f"{name}_{split.fingerprint()}_{method}_{'+'.join(kinds)}_k{k}_s{seed}.npz"
+    path = cache_dir / f"{name}_{split.fingerprint()}_{_tag(method, graph)}_{'+'.join(kinds)}_k{k}_s{seed}.npz"
     if path.exists():
         with np.load(path) as z:
             return CachedClouds(z["points"], z["labels"], z["neighbours"])
@@ -93,7 +102,7 @@ def cached_resampled(split: Split, name: str, kinds: list[str], k: int, method: 
             pts, lab = perturb_shape(kind, split.points[i], split.labels[i], int(split.class_ids[i]), int(split.seeds[i]), rng)
             clouds.append(pts.astype(np.float32))
             labels.append(lab.astype(np.uint8))
-    neighbours = compute_neighbourhoods(np.stack(clouds), k, method, desc=f"{name} {method} resampled")
+    neighbours = compute_neighbourhoods(np.stack(clouds), k, method, desc=f"{name} {method} resampled", graph=graph)
     shape = (len(split), len(kinds))
     out = CachedClouds(
         np.stack(clouds).reshape(*shape, *clouds[0].shape),

@@ -51,7 +51,8 @@ def served_scores(
     ``graspseg-evaluate``, scores only what it has not seen. Returns the scores and whether they
     came from the cache. The cache cannot see a change in the code: ``use_cache=False`` refreshes it."""
     rule = segmenter.smoothing.tag() if segmenter.smoothing else "none"
-    key = f"scores_{segmenter.card.sha256[:16]}_{name}_{split.fingerprint()}_{orientation}_v{views}_s{rule}"
+    graph = segmenter.graph if segmenter.method == "mesh" else segmenter.method
+    key = f"scores_{segmenter.card.sha256[:16]}_{name}_{split.fingerprint()}_{orientation}_v{views}_s{rule}_n{graph}"
     path = None if cache_dir is None else cache_dir / f"{key}.npz"
     if use_cache and path is not None and path.exists():
         with np.load(path) as z:

@@ -1,12 +1,13 @@
-"""Neighbour indices for the spatial-transform block: Euclidean k-NN or mesh-graph rings.
+"""Neighbour indices for the spatial-transform block: Euclidean k-NN or rings along a surface graph.
 
 The paper's enhancement takes neighbours along a surface mesh reconstructed from the points,
-so that a mug handle's points do not borrow neighbours from the body across the air gap. We
-reconstruct with a 3-D Delaunay tetrahedralisation (qhull, via scipy) whose edges are pruned
-by an alpha rule relative to the local point spacing; that keeps the surface-hugging edges and
-drops the ones that cut through the inside or across gaps. Why this and not ball pivoting or
-Point2Mesh is measured in ``docs/neighbourhoods.md``.
-"""
+so that a mug handle's points do not borrow neighbours from the body across the air gap. Two
+surface graphs are built here, both pruned by an alpha rule relative to the local point
+spacing: ``tangent`` joins each point to its natural neighbours in its own tangent plane
+(``tangent_graph``, compiled kernels in ``model.geometry.surface_graph``), ``delaunay`` keeps the
+edges of a 3-D Delaunay tetrahedralisation (qhull, via scipy) that the 1.0.0-1.2.0 weights were
+trained on. The card names the one served. Why these and not ball pivoting or Point2Mesh, and
+what each costs and scores, is measured in ``docs/neighbourhoods.md``."""
 
 from __future__ import annotations
 
@@ -16,9 +17,15 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
+from model.geometry.surface_graph import plane_normals, ring_order, tangent_delaunay
+
 METHODS = ("knn", "mesh")
+GRAPHS = ("delaunay", "tangent")  # how "mesh" builds its surface graph
 SPACING_NEIGHBOURS = 8
 MAX_RINGS = 4
+TANGENT_CANDIDATES = 16
+NORMAL_NEIGHBOURS = 10
+TANGENT_MAX_SLOPE = 1.0  # rise over run: 45 degrees out of the tangent plane
 
 
 @dataclass
@@ -52,9 +59,9 @@ def unique_edges(simplices: np.ndarray, n: int) -> np.ndarray:
     """Sorted unique keys ``i * n + j`` (i < j) of the tetrahedra's edges.
 
     Each edge is shared by several tetrahedra. Marking keys in an n x n bitmap and reading it
-    back gives the same sorted keys as ``np.unique`` at a fifth of its time for 2,048 points
-    (1.8 vs 9.2 ms, measured beside a training run); above ``BITMAP_MAX_POINTS`` the bitmap
-    would outgrow 16 MB and ``np.unique`` is used.
+    back gives the same sorted keys as ``np.unique`` without its sort, several times faster at
+    2,048 points; above ``BITMAP_MAX_POINTS`` the bitmap would outgrow 16 MB and ``np.unique``
+    is used.
     """
     first, second = simplices[:, [0, 0, 0, 1, 1, 2]].ravel(), simplices[:, [1, 2, 3, 2, 3, 3]].ravel()
     keys = np.minimum(first, second).astype(np.int64) * n + np.maximum(first, second)
@@ -88,61 +95,56 @@ def delaunay_alpha_graph(points: np.ndarray, alpha: float = 2.0) -> sp.csr_matri
 def ring_neighbours(points: np.ndarray, graph: sp.csr_matrix, k: int) -> np.ndarray:
     """For each point its k nearest points along the graph: by ring (hop count), then distance.
 
-    The point itself is ring 0. Rings 1 and 2 come from one sparse product for all points at
-    once; the few points whose first two rings hold fewer than k points (thin parts, sparse
-    regions) get an exact breadth-first search up to ``MAX_RINGS``. A point that still has
-    fewer (an isolated cluster) is padded with its own index, which adds nothing under the max
-    over neighbours.
+    The point itself is ring 0. Rings 1 and 2 when they hold k points; the few points whose
+    first two rings hold fewer (thin parts, sparse regions) search on up to ``MAX_RINGS``. A
+    point that still has fewer (an isolated cluster) is padded with its own index, which adds
+    nothing under the max over neighbours. Compiled (``model.geometry.surface_graph``).
     """
+    graph = graph.tocsr()
+    graph.sort_indices()
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    return ring_order(pts, graph.indptr.astype(np.int64), graph.indices.astype(np.int64), k, MAX_RINGS)
+
+
+def tangent_graph(points: np.ndarray, alpha: float = 2.0, max_slope: float = TANGENT_MAX_SLOPE) -> sp.csr_matrix:
+    """Symmetric adjacency of each point's natural neighbours in its tangent plane
+    (``model.geometry.surface_graph.tangent_delaunay``), among its ``TANGENT_CANDIDATES``
+    nearest points, with the alpha rule of ``delaunay_alpha_graph``.
+
+    The normal of a point is the least-variance direction of its ``NORMAL_NEIGHBOURS`` nearest
+    points; its sign does not matter, as the test uses the tangent plane only. Repeated points
+    (a small upload resampled up to the network's size) would fill each other's candidate lists,
+    so the graph is built over the distinct points; every copy then has its original's edges,
+    and the copies of a point are joined to each other.
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    graph = _tangent_graph(pts, alpha, max_slope)
+    if graph is not None:
+        return graph
+    distinct, inverse = np.unique(pts, axis=0, return_inverse=True)
+    graph = _tangent_graph(distinct, alpha, max_slope, repeats=False)
+    copies = sp.csr_matrix((np.ones(len(pts), dtype=np.int8), (np.arange(len(pts)), inverse.reshape(-1))), shape=(len(pts), len(distinct)))
+    full = (copies @ graph @ copies.T + copies @ copies.T).tocsr()
+    full.setdiag(0)
+    full.eliminate_zeros()
+    full.data[:] = 1
+    return full
+
+
+def _tangent_graph(points: np.ndarray, alpha: float, max_slope: float, repeats: bool = True) -> sp.csr_matrix | None:
+    """The graph of distinct points; None when ``repeats`` and some point is repeated."""
     n = len(points)
-    step = (graph.astype(np.int32) + sp.identity(n, dtype=np.int32, format="csr")).tocsr()
-    # entries of step (ring <= 1) get a large value; ring-2-only entries keep their path count
-    marked = (step @ step + 1_000_000 * step).tocsr()
-    marked.sort_indices()
-    rows = np.repeat(np.arange(n), np.diff(marked.indptr))
-    cols = marked.indices
-    ring = np.where(marked.data >= 1_000_000, 1.0, 2.0)
-    ring[rows == cols] = 0.0
-    dist = np.linalg.norm(points[rows] - points[cols], axis=1)
-    order = np.argsort(rows * 64.0 + ring * 4.0 + dist, kind="stable")
-    counts = np.diff(marked.indptr)
-    out = np.repeat(np.arange(n)[:, None], k, axis=1).astype(np.int64)
-    offsets = np.arange(k)[None, :]
-    mask = offsets < np.minimum(counts, k)[:, None]
-    out[mask] = cols[order][(marked.indptr[:-1, None] + offsets)[mask]]
-    needy = np.flatnonzero(counts < k)
-    if len(needy):
-        hops = hop_counts(step, needy, MAX_RINGS)
-        for row, h in zip(needy, hops):
-            cand = np.flatnonzero(h <= MAX_RINGS)
-            key = h[cand] * 4.0 + np.linalg.norm(points[cand] - points[row], axis=1)
-            chosen = cand[np.argsort(key, kind="stable")[:k]]
-            out[row, : len(chosen)] = chosen
-            out[row, len(chosen) :] = row
-    return out
+    dists, idx = cKDTree(points).query(points, k=min(TANGENT_CANDIDATES + 1, n), workers=-1)
+    if repeats and n > 1 and dists[:, 1].min() == 0.0:
+        return None
+    spacing = dists[:, 1 : SPACING_NEIGHBOURS + 1].mean(axis=1)
+    idx = idx.astype(np.int64)
+    normals = plane_normals(points, np.ascontiguousarray(idx[:, :NORMAL_NEIGHBOURS]))
+    indptr, indices = tangent_delaunay(points, idx, dists, normals, spacing, float(alpha), float(max_slope))
+    return sp.csr_matrix((np.ones(len(indices), dtype=np.int8), indices, indptr), shape=(n, n))
 
 
-def hop_counts(step: sp.csr_matrix, sources: np.ndarray, max_hops: int) -> np.ndarray:
-    """(len(sources), N) hop counts along the graph up to ``max_hops`` (inf beyond), from
-    ``step`` = adjacency + identity.
-
-    A breadth-first search by repeated products of the few source rows with the graph: the
-    same counts as scipy's ``shortest_path(unweighted=True)`` (a test holds them equal), which
-    searches the whole graph from each source: it took 9.5 ms of a 65 ms mesh stage, this about
-    1 ms (12 test shapes, measured beside a training run).
-    """
-    hops = np.full((len(sources), step.shape[0]), np.inf)
-    hops[np.arange(len(sources)), sources] = 0.0
-    reached = step[sources].toarray() > 0
-    hops[reached & np.isinf(hops)] = 1.0
-    step_t = step.T.tocsr()
-    for hop in range(2, max_hops + 1):
-        reached = (step_t @ reached.T.astype(np.int32)).T > 0
-        hops[reached & np.isinf(hops)] = float(hop)
-    return hops
-
-
-def neighbourhood(points: np.ndarray, k: int = 20, method: str = "mesh", alpha: float = 2.0) -> Neighbourhood:
+def neighbourhood(points: np.ndarray, k: int = 20, method: str = "mesh", alpha: float = 2.0, graph: str = "delaunay") -> Neighbourhood:
     """Neighbour indices by ``method``; the mesh path falls back to k-NN, saying why.
 
     Degenerate input (all points identical, collinear, too few) cannot be meshed; rather than
@@ -153,12 +155,14 @@ def neighbourhood(points: np.ndarray, k: int = 20, method: str = "mesh", alpha: 
         return Neighbourhood(knn_indices(pts, k), "knn")
     if method != "mesh":
         raise ValueError(f"unknown neighbourhood method {method!r}; use one of {METHODS}")
+    if graph not in GRAPHS:
+        raise ValueError(f"unknown surface graph {graph!r}; use one of {GRAPHS}")
     try:
         if len(pts) < 5:
             raise ValueError("fewer than 5 points")
         if np.ptp(pts, axis=0).max() <= 1e-9:
             raise ValueError("all points coincide")
-        graph = delaunay_alpha_graph(pts, alpha)
-        return Neighbourhood(ring_neighbours(pts, graph, k), "mesh")
+        edges = delaunay_alpha_graph(pts, alpha) if graph == "delaunay" else tangent_graph(pts, alpha)
+        return Neighbourhood(ring_neighbours(pts, edges, k), "mesh")
     except (QhullError, ValueError) as exc:
         return Neighbourhood(knn_indices(pts, k), "knn", fallback_reason=f"mesh reconstruction failed: {exc}")

@@ -17,7 +17,7 @@ from typing import Any
 from model.classes import class_names
 from model.data.augment import ROTATIONS
 from model.data.dataset import SENSOR_KINDS, VARIANTS
-from model.geometry.neighbourhood import METHODS
+from model.geometry.neighbourhood import GRAPHS, METHODS
 from model.network.build import ARCHITECTURES
 
 
@@ -100,6 +100,7 @@ TOP: dict[str, tuple[bool, Check]] = {
     "dataset_seed": (True, _integer(0)),
     "k": (True, _integer(1)),
     "neighbourhood": (True, _one_of(*METHODS)),
+    "graph": (False, _one_of(*GRAPHS)),
     "weighted_loss": (True, _of_type(bool, "true or false")),
     "lr": (True, _number(0.0, above=True)),
     "phases": (True, _of_type(list, "a list of [[phases]] tables")),

@@ -128,12 +128,12 @@ class Validation:
     def load(cls, config: dict, data_dir: Path) -> Validation:
         split = load_split(data_dir / "val.npz")
         points = int(config.get("val_points", split.points.shape[1]))
-        k, method = config["k"], config["neighbourhood"]
-        cache = cached_subsets(split, "val", points, 1, k, method, data_dir / "cache")
+        k, method, graph = config["k"], config["neighbourhood"], config.get("graph", "delaunay")
+        cache = cached_subsets(split, "val", points, 1, k, method, data_dir / "cache", graph=graph)
         pts, labels = take_subsets(split, cache)
         sets = [ValidationSet("clean", split.class_ids, pts, labels, cache.neighbours[:, 0])]
         for kind in config.get("val_kinds", []):
-            clouds = cached_resampled(split, "val", [kind], k, method, data_dir / "cache", seed=VAL_SEED)
+            clouds = cached_resampled(split, "val", [kind], k, method, data_dir / "cache", seed=VAL_SEED, graph=graph)
             sets.append(ValidationSet(kind, split.class_ids, clouds.points[:, 0], clouds.labels[:, 0], clouds.neighbours[:, 0]))
         return cls(tuple(sets))
 
@@ -173,7 +173,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
     run.mkdir(parents=True, exist_ok=True)
     cache_dir = data_dir / "cache"
     train_split = load_split(data_dir / "train.npz")
-    k, method = config["k"], config["neighbourhood"]
+    k, method, graph = config["k"], config["neighbourhood"], config.get("graph", "delaunay")
     weights_np = class_loss_weights(train_split.labels, train_split.class_ids)
     weights = torch.tensor(weights_np, dtype=torch.float32) if config["weighted_loss"] else None
     total_epochs = sum(p["epochs"] for p in config["phases"])
@@ -201,13 +201,15 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
 
     validation = Validation.load(config, data_dir)
     kinds = list(config["augmentation"].get("resample", []))
-    resampled = cached_resampled(train_split, "train", kinds, k, method, cache_dir, seed=config["seed"]) if kinds else None
+    resampled = cached_resampled(train_split, "train", kinds, k, method, cache_dir, seed=config["seed"], graph=graph) if kinds else None
     set_fields = [f"val_{s.name}_gmiou" for s in validation.sets] if len(validation.sets) > 1 else []
     fields = ["epoch", "points", "visits", "lr", "train_loss", "train_acc", "val_gmiou", *[f"val_{n}" for n in class_names()], *set_fields]
     fields.append("seconds")
     for epoch in range(start_epoch, total_epochs):
         phase = phase_of(config, epoch)
-        cache = cached_subsets(train_split, "train", phase["points"], phase["subsets"], k, method, cache_dir, seed=config["seed"])
+        cache = cached_subsets(
+            train_split, "train", phase["points"], phase["subsets"], k, method, cache_dir, seed=config["seed"], graph=graph
+        )
         # Resampled clouds have the data set's full point count, so only full-size phases use them.
         extra = resampled if resampled is not None and resampled.points.shape[2] == phase["points"] else None
         model.train()

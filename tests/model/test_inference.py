@@ -115,6 +115,13 @@ def test_a_changed_card_value_changes_what_is_served(shipped, mug):
     answer = Segmenter(shipped.network, knn).segment(mug[0], 4)
     assert answer.neighbourhood == "knn"
     assert not np.allclose(answer.probability, shipped.segment(mug[0], 4).probability, atol=1e-3)
+    # the surface graph too; a card written before graphs were named meant the 3-D Delaunay one
+    other = "delaunay" if shipped.graph == "tangent" else "tangent"
+    graph = ModelCard.parse({**shipped.card.as_dict(), "neighbourhood": {"method": "mesh", "alpha": 2.0, "graph": other}})
+    assert Segmenter(shipped.network, graph).graph == other
+    changed = Segmenter(shipped.network, graph).segment(mug[0], 4).probability
+    assert not np.array_equal(changed, shipped.segment(mug[0], 4).probability)
+    assert ModelCard.parse({**shipped.card.as_dict(), "neighbourhood": {"method": "mesh"}}).neighbourhood.graph == "delaunay"
 
 
 def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
@@ -135,7 +142,7 @@ def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
     smoothed = Segmenter(shipped.network, with_rule).segment(points, 4)
     assert smoothed.smoothing == rule
     unit = normalize_points(points, np.float64)[0]  # as the service normalises
-    nb = neighbourhood(to_network_frame(unit), shipped.k, shipped.method, shipped.alpha).indices
+    nb = neighbourhood(to_network_frame(unit), shipped.k, shipped.method, shipped.alpha, shipped.graph).indices
     np.testing.assert_allclose(smoothed.probability, rule.apply(raw.probability, nb), atol=1e-5)
     assert not np.allclose(smoothed.probability, raw.probability, atol=1e-3)
     assert object_iou(smoothed.labels, truth).mean > 0.85

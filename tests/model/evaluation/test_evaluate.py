@@ -44,7 +44,7 @@ def test_scores_are_kept_by_sha256_and_recipe(tiny):
     segmenter = segmenter_for(weights)
     first = evaluate_sets(segmenter, root, ("test",))["test"]
     prefix = f"scores_{segmenter.card.sha256[:16]}_test_{load_split(root / 'test.npz').fingerprint()}"
-    kept = list((root / "cache").glob(f"{prefix}_up_v1_snone.npz"))
+    kept = list((root / "cache").glob(f"{prefix}_up_v1_snone_n{segmenter.graph}.npz"))
     assert len(kept) == 1
     np.savez(kept[0], per_object=np.zeros(42), class_ids=np.repeat(np.arange(6), 7))
     assert evaluate_sets(segmenter, root, ("test",))["test"].gmiou == 0.0
@@ -53,7 +53,11 @@ def test_scores_are_kept_by_sha256_and_recipe(tiny):
     assert evaluate_sets(segmenter, root, ("test",))["test"].gmiou == pytest.approx(first.gmiou)
     # views are another recipe, scored and kept under their own name
     evaluate_sets(segmenter, root, ("test",), views=2)
-    assert len(list((root / "cache").glob(f"{prefix}_up_v2_snone.npz"))) == 1
+    assert len(list((root / "cache").glob(f"{prefix}_up_v2_snone_n{segmenter.graph}.npz"))) == 1
+    # and so is another neighbourhood
+    segmenter.graph = "tangent" if segmenter.graph == "delaunay" else "delaunay"
+    evaluate_sets(segmenter, root, ("test",))
+    assert len(list((root / "cache").glob(f"{prefix}_up_v1_snone_n*.npz"))) == 2
 
 
 def test_network_only_drops_the_cards_smoothing(tiny, tmp_path):

@@ -33,6 +33,7 @@ def test_a_good_config_loads(tmp_path):
         (("jitter = 0.01", "jiter = 0.01"), "augmentation.jiter is not a setting"),
         (('rotation = "so3"', 'rotation = "z"'), "augmentation.rotation = 'z' must be one of ['up', 'so3']"),
         (('neighbourhood = "mesh"', 'neighbourhood = "ball"'), "neighbourhood = 'ball' must be one of ['knn', 'mesh']"),
+        (('neighbourhood = "mesh"', 'neighbourhood = "mesh"\ngraph = "ball"'), "graph = 'ball' must be one of ['delaunay', 'tangent']"),
         (('optimizer = "adam"', 'optimizer = "sgd"'), "optimizer = 'sgd' must be one of ['adam']"),
         (("min_lr = 0.0001", "min_lr = 0.01"), "min_lr = 0.01 must not exceed lr = 0.001"),
         (("batch = 4", "batch = 0"), "phases[0].batch = 0 must be a whole number >= 1"),

@@ -1,0 +1,17 @@
+import numpy as np
+
+from model.data.cache import cached_subsets
+from model.data.dataset import build_dataset, load_split
+from model.geometry.neighbourhood import neighbourhood
+
+
+def test_each_surface_graph_has_its_own_cached_neighbourhoods(tmp_path):
+    build_dataset(tmp_path, seed=0, per_class=7, variants=False)
+    split = load_split(tmp_path / "val.npz")
+    delaunay = cached_subsets(split, "val", 512, 1, 20, "mesh", tmp_path / "cache")
+    tangent = cached_subsets(split, "val", 512, 1, 20, "mesh", tmp_path / "cache", graph="tangent")
+    assert len(list((tmp_path / "cache").glob("val_*.npz"))) == 2
+    assert np.array_equal(delaunay.subsets, tangent.subsets)
+    cloud = split.points[0][delaunay.subsets[0, 0].astype(np.int64)]
+    assert np.array_equal(tangent.neighbours[0, 0], neighbourhood(cloud, 20, "mesh", graph="tangent").indices)
+    assert not np.array_equal(tangent.neighbours, delaunay.neighbours)
