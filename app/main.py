@@ -20,6 +20,7 @@ from app.settings import Settings
 from app.state import ServiceState
 from model.batching import MicroBatcher
 from model.inference import Segmenter
+from model.threads import SharedCores
 
 log = logging.getLogger("graspseg")
 VERSION = "1.0.0"
@@ -33,11 +34,14 @@ GZIP_LEVEL = 1
 def load_model(state: ServiceState) -> None:
     """Load and verify the weights, then warm up before reporting ready."""
     settings = state.settings
-    batcher = None
+    forward = None
     if settings.batch_max > 1:
-        batcher = lambda network: MicroBatcher(network, settings.batch_max, settings.batch_wait_ms)  # noqa: E731
+        forward = lambda network: MicroBatcher(network, settings.batch_max, settings.batch_wait_ms)  # noqa: E731
         log.info("micro-batching on: up to %d clouds, %.1f ms wait", settings.batch_max, settings.batch_wait_ms)
-    segmenter = Segmenter.from_file(settings.weights, forward=batcher)
+    elif settings.max_concurrency > 1:
+        # forwards side by side share the cores: all of them alone, one each when two run
+        forward = lambda network: SharedCores(network, max(1, settings.torch_threads))  # noqa: E731
+    segmenter = Segmenter.from_file(settings.weights, forward=forward)
     rng = np.random.default_rng(0)
     warm = rng.normal(size=(segmenter.points, 3)).astype(np.float32)
     for _ in range(WARMUP_RUNS):  # TorchScript's profiling executor optimises over the first calls

@@ -20,12 +20,12 @@ class Settings(BaseSettings):
     max_upload_bytes: int = Field(64 * 1024 * 1024, description="largest request body, enforced while it streams in")
     max_points: int = Field(500_000, description="most points one upload may hold")
     min_points: int = Field(64, description="fewest points one upload may hold")
-    torch_threads: int = Field(2, description="intra-op threads for the network")
+    torch_threads: int = Field(2, description="cores the network's forwards share (a lone forward uses them all)")
     views: int = Field(
         1, ge=1, le=MAX_VIEWS, description="test-time views averaged when a request does not ask (1 = none; each adds one forward pass)"
     )
     max_concurrency: int = Field(
-        1, description="inferences run at the same time (2: more throughput under load, faster memory growth; see the README)"
+        2, description="inferences run at the same time: with 2, one request's mesh stage and forward overlap another's (1: one at a time)"
     )
     max_queue: int = Field(16, description="requests waiting for inference before new ones get 503")
     retry_after_s: int = Field(1, description="Retry-After sent with 503 when the queue is full")

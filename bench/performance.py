@@ -53,11 +53,12 @@ from model.weights import DEFAULT_WEIGHTS, load_torchscript  # noqa: E402
 SIZES = (2048, 20_000, 200_000)
 LEVELS = ((1, 60), (4, 60), (16, 128))  # (concurrency, requests): hey sends requests // concurrency per worker
 SERVER_CONFIGS = {  # the service's default first: the targets are read from it
-    "default: 1 inference at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
-    "2 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
-    "4 inferences at a time, no batching": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "1"},
-    "4 at a time, micro-batching up to 4 (0 ms wait)": {"GRASPSEG_MAX_CONCURRENCY": "4", "GRASPSEG_BATCH_MAX": "4"},
+    "default: 2 inferences at a time, cores shared": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "1"},
+    "1 inference at a time": {"GRASPSEG_MAX_CONCURRENCY": "1", "GRASPSEG_BATCH_MAX": "1"},
+    "3 inferences at a time, cores shared": {"GRASPSEG_MAX_CONCURRENCY": "3", "GRASPSEG_BATCH_MAX": "1"},
+    "2 at a time, micro-batching up to 2 (0 ms wait)": {"GRASPSEG_MAX_CONCURRENCY": "2", "GRASPSEG_BATCH_MAX": "2"},
 }
+IDENTICAL_CLASSES = ("mug", "knife", "bottle", "scissors")
 DEFAULT_CONFIG = next(iter(SERVER_CONFIGS))
 
 
@@ -128,10 +129,14 @@ def forward_section(weights: Path, repeats: int) -> tuple[list[str], dict[str, f
 
     # Interleaved, so that the three see the same machine: its speed swings from minute to minute.
     (ref_med, ref_p95), (eager_med, eager_p95), (ts_med, ts_p95) = timed_interleaved([reference, run(eager), run(scripted)], repeats)
+    torch.set_num_threads(1)  # what each of two forwards side by side gets (model.threads.SharedCores)
+    ((one_med, one_p95),) = timed_interleaved([run(scripted)], repeats)
+    torch.set_num_threads(2)
     rows = [
         ("textbook eager reference (materialised edges, no_grad)", ref_med, ref_p95, 0.0),
         ("this repo's eager network (inference_mode)", eager_med, eager_p95, float((fast - ref).abs().max())),
         ("shipped TorchScript (what the service runs)", ts_med, ts_p95, float((served - ref).abs().max())),
+        ("shipped TorchScript on 1 thread (two forwards side by side)", one_med, one_p95, float((served - ref).abs().max())),
     ]
     cls = inputs[1]
     same_labels = float((labels_of(served, cls) == labels_of(ref, cls)).float().mean())
@@ -167,6 +172,9 @@ def forward_section(weights: Path, repeats: int) -> tuple[list[str], dict[str, f
         *[f"| {name} | {d64:.1e} | {served:.1e} | {ref32:.1e} | {100 * same:.2f}% |" for name, d64, served, ref32, same in exact],
     ]
     summary = {
+        "reference_ms": ref_med,
+        "forward_ms": ts_med,
+        "forward_one_thread_ms": one_med,
         "speedup": ref_med / ts_med,
         "diff32": rows[2][3],
         "diff64": max(row[1] for row in exact),
@@ -336,6 +344,31 @@ def same_request_ratio(url: str, body: Path, content_type: str, count: int = 40)
     return {"requests": count, "p50": p50, "mesh_plus_forward": budget, "ratio": p50 / budget}
 
 
+def identical_answers(url: str, concurrency: int = 4, rounds: int = 4) -> dict:
+    """Objects of several classes answered one at a time, then again all at once from
+    ``concurrency`` client threads: the labels must not depend on what else was in flight."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    uploads = []
+    for name in IDENTICAL_CLASSES:
+        buf = io.BytesIO()
+        np.save(buf, bench_cloud(2048, seed=11, class_name=name))
+        uploads.append((name, buf.getvalue()))
+
+    def ask(item: tuple[str, bytes]) -> list[int]:
+        name, payload = item
+        with httpx.Client(timeout=120) as client:
+            response = client.post(url, data={"class_id": name}, files={"file": ("cloud.npy", payload)})
+            response.raise_for_status()
+            return response.json()["labels"]
+
+    alone = [ask(u) for u in uploads]
+    with ThreadPoolExecutor(concurrency) as pool:
+        together = list(pool.map(ask, uploads * rounds))
+    same = sum(answer == alone[i % len(uploads)] for i, answer in enumerate(together))
+    return {"answers": len(together), "identical": same}
+
+
 def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]], dict]:
     """hey results per server configuration and level, and the same-request ratio of the default."""
     if shutil.which("hey") is None:
@@ -355,6 +388,7 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]], 
                 hey_run(url, body, content_type, 2, 10)  # warm-up
                 if name == DEFAULT_CONFIG:
                     same = same_request_ratio(url, body, content_type)
+                    same["identical"] = identical_answers(url)
                 results[name] = {}
                 for concurrency, requests in LEVELS:
                     r = hey_run(url, body, content_type, concurrency, requests)
@@ -372,6 +406,9 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]], 
         f"Same requests, default configuration, one at a time ({same['requests']} requests, httpx, keep-alive): client p50 "
         f"{same['p50']:.0f} ms against a median {same['mesh_plus_forward']:.0f} ms of mesh + forward reported by the server "
         f"for those requests: **{same['ratio']:.2f}x**.",
+        "",
+        f"Identical answers, default configuration: {same['identical']['identical']} of {same['identical']['answers']} "
+        f"answers sent 4 at a time ({', '.join(IDENTICAL_CLASSES)}) equal the same objects' answers sent one at a time.",
     ]
     return lines, results, same
 
@@ -400,9 +437,24 @@ def main(argv: list[str] | None = None) -> int:
         f"{fwd['reference_exact']}; served vs float32 reference on the mug {fwd['diff32']:.2e} (labels equal on "
         f"{100 * fwd['same_labels']:.2f}% of points)."
     ]
+    checks.append(
+        f"- Mesh stage at 2,048 points: p50 {s2048['mesh']:.1f} ms (target 15 ms or less). Forward: the shipped TorchScript's "
+        f"median {fwd['forward_ms']:.1f} ms on 2 threads, {fwd['forward_one_thread_ms']:.1f} ms on 1 (target 40 ms or less); "
+        f"the request's model stage (forward and smoothing) {s2048['model']:.1f} ms."
+    )
     default = http.get(DEFAULT_CONFIG)
     if default:
         p50 = default[1]["p50"]
+        checks.append(
+            f"- `/segment` p50 at concurrency 1: {p50:.0f} ms = **{p50 / fwd['reference_ms']:.2f}x** the textbook reference "
+            f"forward of the same run ({fwd['reference_ms']:.0f} ms; target 0.35x or less)."
+        )
+        gain = default[4]["throughput"] / default[1]["throughput"]
+        checks.append(
+            f"- Throughput, default configuration: {default[1]['throughput']:.2f} requests/s at concurrency 1, "
+            f"{default[4]['throughput']:.2f} at 4 (**{gain:.2f}x**; target 1.5x or more), {default[16]['throughput']:.2f} at 16; "
+            f"answers identical under load: {same['identical']['identical']}/{same['identical']['answers']}."
+        )
         checks.append(
             f"- End to end at concurrency 1: p50 {p50:.0f} ms = {p50 / budget:.2f}x the mesh + forward time of the same run "
             f"({s2048['mesh']:.0f} + {s2048['model']:.0f} = {budget:.0f} ms; target at most 1.25x)."

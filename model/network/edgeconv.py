@@ -66,8 +66,50 @@ def reference_edge_features(x: Tensor, idx: Tensor) -> Tensor:
     return torch.cat([neighbours - centre, centre], dim=3).permute(0, 3, 1, 2).contiguous()
 
 
+NEIGHBOUR_CHUNK = 5  # neighbour slots per step of the eval-mode EdgeConv
+
+
+def _chunk_index(idx: Tensor, start: int, width: int, channels: int) -> Tensor:
+    """(B, N, k) -> (B, C, width x N): neighbour slots start..start+width, for ``torch.gather``."""
+    b, n, _ = idx.shape
+    return idx[:, :, start : start + width].transpose(1, 2).reshape(b, 1, width * n).expand(b, channels, width * n)
+
+
+def max_gathered(x: Tensor, idx: Tensor, chunk: int = NEIGHBOUR_CHUNK) -> Tensor:
+    """(B, C, N), (B, N, k) -> (B, C, N): the max of each point's neighbours' features.
+
+    Taken ``NEIGHBOUR_CHUNK`` neighbour slots at a time with a running max, so the gathered
+    features of one chunk stay in cache where the whole (B, C, k, N) tensor would not: the blocks
+    are bound by memory rather than arithmetic, most of all on one core, which is what each of
+    two forwards side by side gets (bench/performance.py times the whole network both ways)."""
+    b, c, n = x.shape
+    out = torch.empty(0)
+    for start in range(0, idx.shape[2], chunk):
+        width = min(chunk, idx.shape[2] - start)
+        y = torch.gather(x, 2, _chunk_index(idx, start, width, c)).view(b, c, width, n).amax(dim=2)
+        out = y if start == 0 else torch.maximum(out, y)
+    return out
+
+
+def max_edge_layer(neighbour: Tensor, centre: Tensor, idx: Tensor, weight: Tensor, chunk: int = NEIGHBOUR_CHUNK) -> Tensor:
+    """max over neighbours j of ``weight @ leaky_relu(neighbour_j + centre)``: EdgeConv's second
+    layer before its bias and activation (both commute with the max), chunked as ``max_gathered``."""
+    b, c, n = neighbour.shape
+    out = torch.empty(0)
+    for start in range(0, idx.shape[2], chunk):
+        width = min(chunk, idx.shape[2] - start)
+        h = torch.gather(neighbour, 2, _chunk_index(idx, start, width, c)).view(b, c, width, n).add_(centre.unsqueeze(2))
+        h = nn.functional.leaky_relu(h, 0.2, inplace=True)
+        y = torch.matmul(weight, h.view(b, c, width * n)).view(b, weight.shape[0], width, n).amax(dim=2)
+        out = y if start == 0 else torch.maximum(out, y)
+    return out
+
+
 class EdgeConv(nn.Module):
     """EdgeConv: 1x1 convs over edge features, batch norm, LeakyReLU 0.2, max over neighbours."""
+
+    # a constant to TorchScript, so a one-layer block never compiles the second layer's branch
+    __constants__ = ["single_layer"]
 
     def __init__(self, in_channels: int, channels: list[int]) -> None:
         super().__init__()
@@ -94,11 +136,12 @@ class EdgeConv(nn.Module):
         shift = shift.unsqueeze(1)
         proj_neighbour = torch.matmul(w_neighbour * scale.unsqueeze(1), x)  # (B, C', N)
         proj_centre = torch.matmul(w_centre * scale.unsqueeze(1), x).add_(shift)
+        # LeakyReLU is increasing, so the max over neighbours is taken before the last activation.
         if self.single_layer:
-            # LeakyReLU is increasing, so the max over neighbours can be taken before it.
-            return nn.functional.leaky_relu(gather(proj_neighbour, idx).amax(dim=2).add_(proj_centre), 0.2, inplace=True)
-        h = nn.functional.leaky_relu(gather(proj_neighbour, idx).add_(proj_centre.unsqueeze(2)), 0.2, inplace=True)
-        return self.rest(h).amax(dim=2)
+            return nn.functional.leaky_relu(max_gathered(proj_neighbour, idx).add_(proj_centre), 0.2, inplace=True)
+        else:
+            w2, b2 = self.rest.folded()
+            return nn.functional.leaky_relu(max_edge_layer(proj_neighbour, proj_centre, idx, w2).add_(b2), 0.2, inplace=True)
 
     def forward_reference(self, x: Tensor, idx: Tensor) -> Tensor:
         """The same layer computed on the materialised edge tensor (tests and benchmarks)."""

@@ -1,6 +1,7 @@
+import pytest
 import torch
 
-from model.network.edgeconv import EdgeConv, gather, knn, reference_edge_features, reference_knn
+from model.network.edgeconv import EdgeConv, gather, knn, max_edge_layer, max_gathered, reference_edge_features, reference_knn
 
 
 def test_knn_includes_self_and_matches_brute_force():
@@ -48,3 +49,15 @@ def test_fast_edgeconv_equals_materialised_edges_in_eval_and_training():
         assert (fast - ref).abs().max() < 1e-4
         layer.train()  # batch statistics over the same edges, in either layout
         assert (layer(x, idx) - layer.forward_reference(x, idx)).abs().max() < 1e-4
+
+
+@pytest.mark.parametrize("k", [1, 4, 5, 7, 20])  # fewer, as many as, and not a multiple of NEIGHBOUR_CHUNK slots
+def test_chunked_max_over_neighbours_equals_one_max(k):
+    torch.manual_seed(1)
+    x, centre = torch.randn(2, 16, 300), torch.randn(2, 16, 300)
+    idx = torch.randint(0, 300, (2, 300, k))
+    weight = torch.randn(24, 16)
+    assert torch.equal(max_gathered(x, idx), gather(x, idx).amax(dim=2))
+    edges = torch.nn.functional.leaky_relu(gather(x, idx) + centre.unsqueeze(2), 0.2)
+    whole = torch.matmul(weight, edges.reshape(2, 16, -1)).view(2, 24, k, 300).amax(dim=2)
+    assert torch.allclose(max_edge_layer(x, centre, idx, weight), whole, atol=1e-5)
