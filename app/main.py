@@ -34,12 +34,12 @@ GZIP_LEVEL = 1
 def load_model(state: ServiceState) -> None:
     """Load and verify the weights, then warm up before reporting ready."""
     settings = state.settings
-    forward = None
     if settings.batch_max > 1:
         forward = lambda network: MicroBatcher(network, settings.batch_max, settings.batch_wait_ms)  # noqa: E731
         log.info("micro-batching on: up to %d clouds, %.1f ms wait", settings.batch_max, settings.batch_wait_ms)
-    elif settings.max_concurrency > 1:
-        # forwards side by side share the cores: all of them alone, one each when two run
+    else:
+        # Each forward sets its own worker thread's intra-op threads: all the cores when it runs
+        # alone, an equal share when others run beside it, whatever that thread ran before.
         forward = lambda network: SharedCores(network, max(1, settings.torch_threads))  # noqa: E731
     segmenter = Segmenter.from_file(settings.weights, forward=forward)
     rng = np.random.default_rng(0)

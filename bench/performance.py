@@ -344,6 +344,17 @@ def same_request_ratio(url: str, body: Path, content_type: str, count: int = 40)
     return {"requests": count, "p50": p50, "mesh_plus_forward": budget, "ratio": p50 / budget}
 
 
+def interleaved_gain(url: str, body: Path, content_type: str, rounds: int = 3, requests: int = 40) -> list[float]:
+    """Throughput at concurrency 4 over concurrency 1, measured in alternating rounds: the
+    machine's speed swings between minutes, so a ratio of two runs far apart can mislead."""
+    gains = []
+    for _ in range(rounds):
+        one = hey_run(url, body, content_type, 1, requests)["throughput"]
+        four = hey_run(url, body, content_type, 4, requests)["throughput"]
+        gains.append(four / one)
+    return gains
+
+
 def identical_answers(url: str, concurrency: int = 4, rounds: int = 4) -> dict:
     """Objects of several classes answered one at a time, then again all at once from
     ``concurrency`` client threads: the labels must not depend on what else was in flight."""
@@ -389,6 +400,7 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]], 
                 if name == DEFAULT_CONFIG:
                     same = same_request_ratio(url, body, content_type)
                     same["identical"] = identical_answers(url)
+                    same["gains"] = interleaved_gain(url, body, content_type)
                 results[name] = {}
                 for concurrency, requests in LEVELS:
                     r = hey_run(url, body, content_type, concurrency, requests)
@@ -406,6 +418,9 @@ def http_section(weights: Path) -> tuple[list[str], dict[str, dict[int, dict]], 
         f"Same requests, default configuration, one at a time ({same['requests']} requests, httpx, keep-alive): client p50 "
         f"{same['p50']:.0f} ms against a median {same['mesh_plus_forward']:.0f} ms of mesh + forward reported by the server "
         f"for those requests: **{same['ratio']:.2f}x**.",
+        "",
+        f"Concurrency 4 over concurrency 1, default configuration, in {len(same['gains'])} alternating rounds of 40 requests "
+        f"each: {', '.join(f'{g:.2f}x' for g in same['gains'])} (median {float(np.median(same['gains'])):.2f}x).",
         "",
         f"Identical answers, default configuration: {same['identical']['identical']} of {same['identical']['answers']} "
         f"answers sent 4 at a time ({', '.join(IDENTICAL_CLASSES)}) equal the same objects' answers sent one at a time.",
@@ -452,7 +467,8 @@ def main(argv: list[str] | None = None) -> int:
         gain = default[4]["throughput"] / default[1]["throughput"]
         checks.append(
             f"- Throughput, default configuration: {default[1]['throughput']:.2f} requests/s at concurrency 1, "
-            f"{default[4]['throughput']:.2f} at 4 (**{gain:.2f}x**; target 1.5x or more), {default[16]['throughput']:.2f} at 16; "
+            f"{default[4]['throughput']:.2f} at 4 ({gain:.2f}x; in alternating rounds, median "
+            f"**{float(np.median(same['gains'])):.2f}x**; target 1.5x or more), {default[16]['throughput']:.2f} at 16; "
             f"answers identical under load: {same['identical']['identical']}/{same['identical']['answers']}."
         )
         checks.append(
