@@ -215,7 +215,7 @@ def main(argv: list[str] | None = None) -> None:
         "k-NN (Euclidean)": ("scipy (BSD-3), already a dependency", "none"),
         "Delaunay, raw (scipy)": ("scipy / qhull (BSD-3 / qhull licence), already a dependency", "none"),
         "Delaunay + alpha rule (scipy)": ("scipy / qhull (BSD-3 / qhull licence), already a dependency", "none"),
-        "tangent-plane Delaunay + alpha rule (numba)": ("numba (BSD-2): 50 MB with llvmlite", "none"),
+        "tangent-plane Delaunay + alpha rule (numba)": ("numba (BSD-2) and llvmlite: about 210 MB installed", "none"),
         "ball pivoting (Open3D)": ("open3d (MIT): 400 MB wheel, ~0.9 GB installed, plus dash/plotly to import", "open3d"),
     }
     lines = [

@@ -101,7 +101,6 @@ def ring_neighbours(points: np.ndarray, graph: sp.csr_matrix, k: int) -> np.ndar
     nothing under the max over neighbours. Compiled (``model.geometry.surface_graph``).
     """
     graph = graph.tocsr()
-    graph.sort_indices()
     pts = np.ascontiguousarray(points, dtype=np.float64)
     return ring_order(pts, graph.indptr.astype(np.int64), graph.indices.astype(np.int64), k, MAX_RINGS)
 
