@@ -28,18 +28,11 @@ class SharedCores:
         self.network = network
         self.cores = cores
         self.running = 0
-        self.most_running = 0
         self._lock = threading.Lock()
-
-    def threads_for_next(self) -> int:
-        """The intra-op threads a forward starting now would get."""
-        with self._lock:
-            return max(1, self.cores // (self.running + 1))
 
     def __call__(self, points: torch.Tensor, class_ids: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
         with self._lock:
             self.running += 1
-            self.most_running = max(self.most_running, self.running)
             threads = max(1, self.cores // self.running)
         try:
             torch.set_num_threads(threads)

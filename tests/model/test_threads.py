@@ -43,14 +43,13 @@ def test_a_lone_forward_gets_every_core_and_two_at_once_one_each():
     first = threading.Thread(target=call, args=(shared, out))
     first.start()
     assert probe.inside.acquire(timeout=5)  # the first forward is running, and held
-    assert shared.threads_for_next() == 1
     second = threading.Thread(target=call, args=(shared, out))
     second.start()
     assert probe.inside.acquire(timeout=5)
     probe.release.set()
     first.join()
     second.join()
-    assert probe.threads == [2, 1] and shared.most_running == 2 and shared.running == 0
+    assert probe.threads == [2, 1] and shared.running == 0
 
 
 def test_needs_a_core():
