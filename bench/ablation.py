@@ -57,7 +57,9 @@ def main(argv: list[str] | None = None) -> None:
         results = {}
         for set_name in SETS:
             split = load_split(args.data / f"{set_name}.npz")
-            scored = split_probabilities(model, config["k"], config["neighbourhood"], split, set_name, args.data / "cache", args.points)
+            graph = config.get("graph", "delaunay")
+            cache = args.data / "cache"
+            scored = split_probabilities(model, config["k"], config["neighbourhood"], split, set_name, cache, args.points, graph=graph)
             results[set_name] = score(scored.probs, scored.labels, split.class_ids)
         for set_name, s in results.items():
             cells = " | ".join(f"{s.per_class[n]:.2f}" for n in names)

@@ -44,7 +44,8 @@ def shown(path: Path) -> str:
 
 def per_candidate(network, card: dict, split, name: str, cache_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """(S, 6) IoU of each candidate's labels and (S, 6, N) their probabilities."""
-    cache = cached_subsets(split, name, split.points.shape[1], 1, int(card["k"]), card["neighbourhood"]["method"], cache_dir)
+    method, graph = card["neighbourhood"]["method"], ModelCard.parse(card).neighbourhood.graph
+    cache = cached_subsets(split, name, split.points.shape[1], 1, int(card["k"]), method, cache_dir, graph=graph)
     pts, labels = take_subsets(split, cache)
     _, probs = candidate_probabilities(network, pts, split.class_ids, cache.neighbours[:, 0])
     ious = np.stack([object_ious(probs[:, j] > 0.5, labels) for j in range(probs.shape[1])], axis=1)

@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> None:
     k, method, points = int(card["k"]), card["neighbourhood"]["method"], int(card["points"])
     probs, labels = {}, None
     for name, view in VIEWS.items():
-        scored = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, view=view)
+        graph = ModelCard.parse(card).neighbourhood.graph
+        scored = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, view=view, graph=graph)
         labels, probs[name] = scored.labels, scored.probs
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
     first = score(probs["identity"], labels, split.class_ids)

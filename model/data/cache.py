@@ -1,6 +1,6 @@
 """Point subsets and resampled clouds of a split with their neighbourhoods, computed once.
 
-Mesh neighbourhoods cost tens of milliseconds per shape on the CPU, more than a training step
+Mesh neighbourhoods cost milliseconds per shape on the CPU, more than a training step
 can spare, and rigid augmentation does not change them, so they are computed once per
 (shape, point subset) and cached under ``data/cache/``, keyed by the split's fingerprint. Training
 and the analyses in ``bench/`` read them from here.

@@ -80,11 +80,12 @@ def split_probabilities(
     cache_dir: Path,
     points: int | None = None,
     view: np.ndarray | None = None,
+    graph: str = "delaunay",
 ) -> SplitProbabilities:
     """The network alone on one split (``points`` of each shape, all by default), neighbourhoods
     cached under ``cache_dir`` by ``name``; ``view`` (3 x 3) is applied in the network frame, one
     test-time view of ``model.geometry.views``, for the analyses in ``bench/``."""
-    cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir)
+    cache = cached_subsets(split, name, points or split.points.shape[1], 1, k, method, cache_dir, graph=graph)
     pts, labels = take_subsets(split, cache)
     nbr = np.asarray(cache.neighbours[:, 0])
     framed = np.stack([to_network_frame(p) for p in pts])
