@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from model.card import ModelCard
+from model.card import NeighbourhoodCard
 from model.classes import resolve_class
 from model.data.dataset import load_split
 from model.evaluation.predict import score, split_probabilities
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.classes:
         split = split.take(np.flatnonzero(np.isin(split.class_ids, [resolve_class(c).id for c in args.classes])))
     k, method = int(card["k"]), card["neighbourhood"]["method"]
-    graph, cache = ModelCard.parse(card).neighbourhood.graph, args.data / "cache"
+    graph, cache = NeighbourhoodCard.model_validate(card["neighbourhood"]).graph, args.data / "cache"
     points, labels, _, probs = split_probabilities(network, k, method, split, args.split, cache, int(card["points"]), graph=graph)
     scores = score(probs, labels, split.class_ids)
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")

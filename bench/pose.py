@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from latency import segment_latency
 
-from model.card import ModelCard
+from model.card import ModelCard, NeighbourhoodCard
 from model.classes import class_names
 from model.data.cache import cached_subsets, take_subsets
 from model.data.dataset import load_split, make_variant
@@ -44,7 +44,7 @@ def shown(path: Path) -> str:
 
 def per_candidate(network, card: dict, split, name: str, cache_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """(S, 6) IoU of each candidate's labels and (S, 6, N) their probabilities."""
-    method, graph = card["neighbourhood"]["method"], ModelCard.parse(card).neighbourhood.graph
+    method, graph = card["neighbourhood"]["method"], NeighbourhoodCard.model_validate(card["neighbourhood"]).graph
     cache = cached_subsets(split, name, split.points.shape[1], 1, int(card["k"]), method, cache_dir, graph=graph)
     pts, labels = take_subsets(split, cache)
     _, probs = candidate_probabilities(network, pts, split.class_ids, cache.neighbours[:, 0])

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from latency import segment_latency
 
-from model.card import ModelCard
+from model.card import ModelCard, NeighbourhoodCard
 from model.data.dataset import load_split
 from model.evaluation.predict import score, split_probabilities
 from model.geometry.views import MAX_VIEWS, SERVED, VIEWS
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     k, method, points = int(card["k"]), card["neighbourhood"]["method"], int(card["points"])
     probs, labels = {}, None
     for name, view in VIEWS.items():
-        graph = ModelCard.parse(card).neighbourhood.graph
+        graph = NeighbourhoodCard.model_validate(card["neighbourhood"]).graph
         scored = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, view=view, graph=graph)
         labels, probs[name] = scored.labels, scored.probs
     print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
