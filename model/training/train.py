@@ -190,7 +190,7 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
         start_epoch, best, elapsed = state["epoch"] + 1, state["best"], state["elapsed"]
         rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
-        print(f"resumed from epoch {state['epoch']} (best val gmIoU {best:.2f})")
+        print(f"resumed after epoch {state['epoch'] + 1} of {total_epochs} (best val gmIoU {best:.2f})")
     else:
         if log_path.exists():
             log_path.unlink()
