@@ -1,4 +1,10 @@
-"""Over-ear headphones: a swept headband (graspable), yokes, ear cups and pads."""
+"""Headphones: a swept headband (graspable), yokes, ear cups and pads.
+
+A ``style`` sets the proportions first: over-ear headphones (large cups, bands from thin to
+wide), on-ear ones (small shallow cups on a narrower band), wire-band ones (a thin metal or
+plastic band, as on sports and studio sets) and folded ones (cups swivelled flat, as they lie in a
+case or on a desk): the band's size against the cups is what the network has to find.
+"""
 
 from __future__ import annotations
 
@@ -7,20 +13,34 @@ import trimesh
 
 from model.data.primitives import Part, rotation, tube
 
+# style: (half width, band height, band width, band thickness, cup radius, cup depth, pad depth)
+# ranges in metres, and how often it is drawn
+STYLES = {
+    "over_ear": ((0.065, 0.09), (0.08, 0.115), (0.012, 0.04), (0.003, 0.009), (0.03, 0.048), (0.018, 0.035), (0.008, 0.02), 0.45),
+    "on_ear": ((0.055, 0.075), (0.07, 0.1), (0.01, 0.028), (0.003, 0.007), (0.022, 0.032), (0.012, 0.022), (0.006, 0.012), 0.25),
+    "wire_band": ((0.065, 0.09), (0.08, 0.11), (0.004, 0.009), (0.002, 0.004), (0.026, 0.045), (0.015, 0.03), (0.008, 0.018), 0.15),
+    "folded": ((0.065, 0.09), (0.08, 0.115), (0.012, 0.035), (0.003, 0.009), (0.03, 0.045), (0.018, 0.03), (0.008, 0.018), 0.15),
+}
+
 
 def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
+    style = str(rng.choice(list(STYLES), p=[s[-1] for s in STYLES.values()]))
+    half_widths, heights, widths, thicknesses, radii, depths, pads, _ = STYLES[style]
     p = {
-        "half_width": float(rng.uniform(0.065, 0.09)),
-        "band_height": float(rng.uniform(0.08, 0.115)),
-        "band_width": float(rng.uniform(0.012, 0.035)),
-        "band_thickness": float(rng.uniform(0.003, 0.009)),
+        "style": style,
+        "half_width": float(rng.uniform(*half_widths)),
+        "band_height": float(rng.uniform(*heights)),
+        "band_width": float(rng.uniform(*widths)),
+        "band_thickness": float(rng.uniform(*thicknesses)),
         "band_sweep_deg": float(rng.uniform(150.0, 185.0)),
-        "cup_radius": float(rng.uniform(0.03, 0.048)),
-        "cup_depth": float(rng.uniform(0.018, 0.035)),
+        "cup_radius": float(rng.uniform(*radii)),
+        "cup_depth": float(rng.uniform(*depths)),
         "cup_oval": float(rng.uniform(1.0, 1.35)),
-        "pad_depth": float(rng.uniform(0.008, 0.02)),
-        "yoke": str(rng.choice(("fork", "stem"))),
+        "pad_depth": float(rng.uniform(*pads)),
+        # a swivelled cup hangs from a stem: a fork would cut through it
+        "yoke": "stem" if style == "folded" else str(rng.choice(("fork", "stem"))),
     }
+    p["band_thickness"] = min(p["band_thickness"], p["band_width"])
     a, b = p["half_width"], p["band_height"]
     sweep = np.radians(p["band_sweep_deg"])
     theta = np.linspace(0.5 * np.pi - sweep / 2, 0.5 * np.pi + sweep / 2, 48)
@@ -35,11 +55,15 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
         cup = trimesh.creation.cylinder(radius=cup_r, height=depth, sections=32)
         cup.apply_transform(rotation("y", 0.5 * np.pi))
         cup.apply_scale([1.0, 1.0, p["cup_oval"]])
-        cup.apply_translation(cup_centre)
         pad = trimesh.creation.cylinder(radius=cup_r * 0.92, height=p["pad_depth"], sections=32)
         pad.apply_transform(rotation("y", 0.5 * np.pi))
         pad.apply_scale([1.0, 1.0, p["cup_oval"]])
-        pad.apply_translation(cup_centre - [side * (depth + p["pad_depth"]) / 2, 0, 0])
+        pad.apply_translation([-side * (depth + p["pad_depth"]) / 2, 0, 0])
+        if style == "folded":  # swivelled a quarter turn about the vertical, pads to the front
+            cup.apply_transform(rotation("z", 0.5 * np.pi))
+            pad.apply_transform(rotation("z", 0.5 * np.pi * side))
+        cup.apply_translation(cup_centre)
+        pad.apply_translation(cup_centre)
         top = cup_centre + [0, 0, cup_r * p["cup_oval"]]
         if p["yoke"] == "fork":
             yoke_path = np.array(

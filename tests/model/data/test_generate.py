@@ -46,16 +46,25 @@ def test_seed_fixes_the_shape():
 def test_folded_temples_rest_behind_the_front_without_touching_it():
     from scipy.spatial import cKDTree
 
+    from model.data.objects.eyeglasses import HINGE_SETBACK
+
     eyeglasses = next(c.id for c in CLASSES if c.name == "eyeglasses")
-    folded = [s for s in range(40) if build_parts(eyeglasses, s)[1]["fold_deg"] == 90.0][:3]
-    assert folded, "no fully folded eyeglasses in the first 40 seeds"
+    folded = [s for s in range(80) if build_parts(eyeglasses, s)[1]["fold_deg"] == 90.0][:8]
+    assert folded, "no fully folded eyeglasses in the first 80 seeds"
     for seed in folded:
         parts, params = build_parts(eyeglasses, seed)
         front = trimesh.util.concatenate([p.mesh for p in parts if not p.graspable])
-        temples = trimesh.util.concatenate([p.mesh for p in parts if p.graspable])
+        temples = [p.mesh for p in parts if p.graspable]  # the side -1 temple, then the side +1
         front_points = trimesh.sample.sample_surface(front, 40_000, seed=0)[0]
-        # the temples' far ends: the part near the hinge meets the end piece by design
-        far = temples.vertices[np.abs(temples.vertices[:, 0]) < 0.5 * params["bridge_width"] + params["lens_width"]]
+        # each temple away from its own hinge, which meets the end piece by design; the tip that
+        # reaches the far hinge must not touch it
+        hinge_x = 0.5 * params["bridge_width"] + params["lens_width"] + 0.002
+        far = np.vstack(
+            [
+                t.vertices[np.linalg.norm(t.vertices[:, :2] - [side * hinge_x, -HINGE_SETBACK], axis=1) > HINGE_SETBACK + 0.004]
+                for t, side in zip(temples, (-1.0, 1.0))
+            ]
+        )
         gap = cKDTree(front_points).query(far)[0].min()
         assert gap > 0.001, (seed, gap)  # metres: a folded temple must not pass through rim or lens
 
@@ -107,15 +116,15 @@ def test_every_class_is_joined_into_one_outer_surface():
             assert combine(build_parts(class_id, seed)[0]).joined, (CLASSES[class_id].name, seed)
 
 
-@pytest.mark.parametrize("name", ["bottle", "knife", "mug"])
+@pytest.mark.parametrize("name", [c.name for c in CLASSES])
 def test_every_sub_type_builds_a_joined_outer_surface_with_both_parts(name):
     """Each style is drawn within a few dozen seeds, joins into one outer surface and samples both
     parts; its handle (or cap) share stays inside what real objects of the kind show."""
     from model.classes import resolve_class
-    from model.data.objects import bottle, knife, mug
+    from model.data import objects
 
     cls = resolve_class(name).id
-    styles = {"bottle": bottle.STYLES, "knife": knife.STYLES, "mug": mug.STYLES}[name]
+    styles = getattr(objects, name).STYLES
     found: dict[str, int] = {}
     for seed in range(400):
         found.setdefault(build_parts(cls, seed)[1]["style"], seed)
