@@ -138,7 +138,9 @@ async def segment(
     file: Annotated[UploadFile, File(description="point cloud (PLY, PCD, NPY, NPZ or text) or mesh (PLY with faces, OBJ, STL, OFF, GLB)")],
     class_id: Annotated[str, Form(description="class id 0..5 or name, e.g. 'mug'")],
     labels: Annotated[UploadFile | None, File(description="optional ground truth: NPY or text, one 0/1 per point")] = None,
-    format: Annotated[Literal["json", "ply"], Query(description="'ply' returns a coloured binary PLY")] = "json",
+    format: Annotated[
+        Literal["json", "ply"], Query(description="'ply' returns a coloured binary PLY (with the mesh's faces for a mesh upload)")
+    ] = "json",
     include_points: Annotated[
         bool, Query(description="JSON only: also return the received points, so a client (the viewer at /) can draw them")
     ] = False,
@@ -196,7 +198,7 @@ async def segment(
         state.metrics.fallbacks.inc()
     if format == "ply":
         return Response(
-            write_ply(result.points, seg.labels, regions=result.region_of),
+            write_ply(result.points, seg.labels, regions=result.region_of, faces=result.faces),
             media_type="application/octet-stream",
             headers={"Content-Disposition": 'attachment; filename="segmented.ply"'},
         )

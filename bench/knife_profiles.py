@@ -129,8 +129,10 @@ def served_against_patches(weights: Path) -> None:
     r = np.array(rows, dtype=float)
     right = r[:, 1] > 0
     print(f"served on real knives, tabletop ({len(r)} knives): mIoU {100 * r[:, 0].mean():.2f}, right end {100 * right.mean():.1f} %")
-    print(f"  right end ({right.sum():.0f}): mIoU {100 * r[right, 0].mean():.2f}; wrong end ({(~right).sum():.0f}): mIoU {100 * r[~right, 0].mean():.2f}")
-    print(f"  right end: patch covered by the served part (recall) {r[right, 2].mean():.3f}, served part on the patch (precision) {r[right, 3].mean():.3f}")
+    print(f"  right end ({right.sum():.0f}): mIoU {100 * r[right, 0].mean():.2f}")
+    print(f"  wrong end ({(~right).sum():.0f}): mIoU {100 * r[~right, 0].mean():.2f}")
+    print(f"  right end: patch covered by the served part (recall) {r[right, 2].mean():.3f}")
+    print(f"  right end: served part on the patch (precision) {r[right, 3].mean():.3f}")
     print(f"  right end: share of points labelled {r[right, 4].mean():.3f}, served {r[right, 5].mean():.3f}")
     print(f"  right end: reach along the knife from the graspable end, percentiles {PERCENTILES}")
     print("    label ", np.percentile(r[right, 6], PERCENTILES).round(2))

@@ -34,8 +34,9 @@ class RequestResult:
     # the graspable pieces (model.geometry.regions) and each received point's region, -1 for none
     regions: tuple[GraspRegion, ...] = ()
     region_of: np.ndarray | None = None
-    # a mesh upload's label per face (its nearest surface sample's), None for point clouds
+    # a mesh upload's label per face (its nearest surface sample's) and its triangles, None for point clouds
     face_labels: np.ndarray | None = None
+    faces: np.ndarray | None = None
 
 
 def segment_upload(
@@ -101,6 +102,7 @@ def _segment_mesh(
         iou=object_iou(labels, flags) if flags is not None else None,
         region_of=sampled.region_of[vertex],
         face_labels=seg.labels[face],
+        faces=mesh.faces,
         warnings=sampled.warnings + (f"a mesh ({fmt.upper()}): its surface was sampled at {len(samples)} points; labels are per vertex",),
     )
 

@@ -27,12 +27,12 @@ FACES_PER_POINT = 2  # faces allowed per point of the point limit: a closed mesh
 
 @dataclass
 class Mesh:
-    """Vertices (V, 3) float64, triangles (F, 3) int64, and vertex labels when the file has them."""
+    """Vertices (V, 3) float64 and triangles (F, 3) int64 (a PLY's vertex labels are read by the
+    point-cloud reader, the one label reader)."""
 
     vertices: np.ndarray
     faces: np.ndarray
     format: str
-    vertex_labels: np.ndarray | None = None
 
     def sample(self, count: int) -> tuple[np.ndarray, np.ndarray]:
         """``count`` points spread by area (fixed seed: the same mesh gives the same answer), and the face of each."""

@@ -369,9 +369,16 @@ def _ply_ascii_vertices(data: bytes, offset: int, before: list[_PlyElement], ver
     return values.reshape(vertex.count, width)
 
 
-def write_ply(points: np.ndarray, labels: np.ndarray | None = None, binary: bool = True, regions: np.ndarray | None = None) -> bytes:
+def write_ply(
+    points: np.ndarray,
+    labels: np.ndarray | None = None,
+    binary: bool = True,
+    regions: np.ndarray | None = None,
+    faces: np.ndarray | None = None,
+) -> bytes:
     """A PLY of the points; with labels, a ``label`` property and the class table's colours; with
-    regions, a ``region`` property (the grasp region's index, -1 outside every region)."""
+    regions, a ``region`` property (the grasp region's index, -1 outside every region); with
+    faces (F, 3) vertex indices, a face element, so a labelled mesh opens as a mesh in a viewer."""
     from model.classes import label_rgb
 
     pts = np.asarray(points, dtype=np.float32)
@@ -397,13 +404,20 @@ def write_ply(points: np.ndarray, labels: np.ndarray | None = None, binary: bool
         f"element vertex {len(pts)}",
     ]
     header += [f"property {ply_names[t]} {n}" for n, t in fields]
+    tris = None
+    if faces is not None:
+        tris = np.empty(len(faces), dtype=[("count", "u1"), ("vertices", "<i4", (3,))])
+        tris["count"], tris["vertices"] = 3, np.asarray(faces, dtype=np.int32)
+        header += [f"element face {len(tris)}", "property list uchar int vertex_indices"]
     header.append("end_header")
     head = ("\n".join(header) + "\n").encode("ascii")
     if binary:
-        return head + table.tobytes()
+        return head + table.tobytes() + (tris.tobytes() if tris is not None else b"")
     lines = []
     for row in table:
         lines.append(" ".join(repr(float(v)) if i < 3 else str(int(v)) for i, v in enumerate(row)))
+    if tris is not None:
+        lines += [f"3 {a} {b} {c}" for a, b, c in tris["vertices"]]
     return head + ("\n".join(lines) + "\n").encode("ascii")
 
 

@@ -283,6 +283,8 @@ def test_a_mesh_in_every_format_gets_vertex_and_face_labels_that_agree(client):
         assert len(answer["face_labels"]) == len(mesh.faces) and len(answer["labels"]) == answer["num_points"]
         assert any("labels are per vertex" in w for w in answer["warnings"])
         shares[fmt] = np.mean(answer["face_labels"])
+        ply = _post(client, export(mesh, fmt), name=f"mug.{fmt}", params={"format": "ply"}).content
+        assert f"element face {len(mesh.faces)}\n".encode() in ply[:600], fmt  # the answer opens as the mesh
     assert max(shares.values()) - min(shares.values()) <= 0.02, shares
     assert "face_labels" not in _post(client, (EXAMPLES / "mug.ply").read_bytes()).json()  # clouds: unchanged
     r = _post(client, export(mesh, "stl")[:80] + (10**9).to_bytes(4, "little") + export(mesh, "stl")[84:], name="mug.stl")

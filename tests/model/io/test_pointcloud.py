@@ -170,3 +170,18 @@ def test_detect_format_uses_content_not_name(cloud):
     pts, lab = cloud
     assert detect_format(write_ply(pts, lab), "cloud.npy") == "ply"
     assert detect_format(write_npy(pts), "cloud.ply") == "npy"
+
+
+@pytest.mark.parametrize("binary", [True, False])
+def test_a_ply_written_with_faces_reads_back_as_the_same_labelled_mesh(binary):
+    import trimesh
+
+    from model.io.mesh import mesh_format, read_mesh
+
+    box = trimesh.creation.box()
+    labels = (box.vertices[:, 2] > 0).astype(np.uint8)
+    data = write_ply(box.vertices, labels, binary=binary, faces=box.faces)
+    assert mesh_format(data) == "ply"
+    mesh = read_mesh(data, "ply", 1000)
+    assert np.allclose(mesh.vertices, box.vertices, atol=1e-6) and np.array_equal(mesh.faces, box.faces)
+    assert np.array_equal(read_point_cloud(data, "a.ply").labels, labels)
