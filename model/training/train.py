@@ -275,6 +275,15 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
     return run
 
 
+def score_weights(config: dict, data_dir: Path, weights: Path) -> tuple[SegmentationScores, dict[str, float]]:
+    """Other weights (exported, or a checkpoint) on a config's own validation sets and graph, so
+    a run and the weights it should match are judged by one yardstick."""
+    torch.set_num_threads(int(config.get("threads", 2)))
+    model = build_network(config)
+    model.load_state_dict(initial_weights(weights))
+    return Validation.load(config, data_dir).score_each(model)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Train a part-segmentation network (DGCNN or a baseline) from a config file.")
     parser.add_argument("config", type=Path)
@@ -282,12 +291,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--data", type=Path, default=Path("data"))
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--max-steps", type=int, default=None, help="cap steps per epoch (smoke runs)")
+    parser.add_argument("--score", type=Path, help="train nothing: score these weights on the config's validation sets")
     args = parser.parse_args(argv)
     keep_freed_memory(True)
     try:
         config = load_config(args.config)
     except ConfigError as error:
         raise SystemExit(str(error)) from None
+    if args.score:
+        scores, each = score_weights(config, args.data, args.score)
+        sets = ", ".join(f"{name} {value:.2f}" for name, value in each.items())
+        per_class = ", ".join(f"{name} {value:.2f}" for name, value in scores.per_class.items())
+        print(f"{args.score}: validation gmIoU {scores.gmiou:.2f} ({sets}; {per_class})")
+        return
     run = train(config, args.out, args.data, args.resume, args.max_steps)
     print(f"run folder: {run}")
 

@@ -10,7 +10,7 @@ from model.network.dgcnn import DGCNNPartSeg, class_part_scores
 from model.training.config import load_config
 from model.training.data import batches, epoch_order
 from model.training.loss import class_loss_weights, weighted_part_loss
-from model.training.train import append_log, train
+from model.training.train import append_log, main, train
 
 TINY = """
 name = "tiny"
@@ -57,7 +57,7 @@ def test_a_few_steps_lower_the_loss(tmp_path):
     assert np.mean(losses[-3:]) < 0.7 * np.mean(losses[:3])
 
 
-def test_training_command_writes_checkpoints_log_and_resumes(tmp_path):
+def test_training_command_writes_checkpoints_log_and_resumes(tmp_path, capsys):
     build_dataset(tmp_path / "data", seed=0, per_class=7, variants=False)
     cfg_path = tmp_path / "tiny.toml"
     cfg_path.write_text(TINY)
@@ -81,6 +81,10 @@ def test_training_command_writes_checkpoints_log_and_resumes(tmp_path):
     last = torch.load(run / "epochs" / "epoch_03.pt", weights_only=False)
     assert "optimizer" not in last and last["epoch"] == 2
     assert all(torch.equal(last["model"][key], value) for key, value in state["model"].items())
+    # --score judges other weights by the run's own validation: the kept epoch scores what it logged
+    main([str(cfg_path), "--data", str(tmp_path / "data"), "--score", str(run / "epochs" / "epoch_03.pt")])
+    logged = rows[-1]["val_gmiou"]
+    assert f"validation gmIoU {logged} (" in capsys.readouterr().out
 
 
 def test_resampled_clouds_join_the_training_mix(tmp_path):
