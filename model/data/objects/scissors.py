@@ -3,7 +3,7 @@
 A ``style`` sets the proportions first: paper scissors, kitchen shears (heavy blades, large
 and unequal loops), hair scissors (long thin blades, small loops, a finger rest on one), children's
 (short blunt blades, round loops in thick plastic) and office scissors with one long loop for
-several fingers. A quarter are drawn closed: the blades and the loops then touch.
+several fingers. A quarter are drawn closed (blades open by under 3 degrees).
 """
 
 from __future__ import annotations
