@@ -59,7 +59,7 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
         pad.apply_transform(rotation("y", 0.5 * np.pi))
         pad.apply_scale([1.0, 1.0, p["cup_oval"]])
         pad.apply_translation([-side * (depth + p["pad_depth"]) / 2, 0, 0])
-        if style == "folded":  # swivelled a quarter turn about the vertical, pads to the front
+        if style == "folded":  # swivelled a quarter turn about the vertical, both pads facing one way
             cup.apply_transform(rotation("z", 0.5 * np.pi))
             pad.apply_transform(rotation("z", 0.5 * np.pi * side))
         cup.apply_translation(cup_centre)
