@@ -24,7 +24,7 @@ STYLES = {
     "rimless": ((0.042, 0.056), (0.026, 0.044), (0.0012, 0.0018), (0.0011, 0.002), "none", 1.0, 0.2),
 }
 STRAIGHT_TEMPLE_SHARE = 0.25
-# the half rim covers the outline above this share of the lens height below its centre
+# a half rim runs over the outline from this share of the lens height below its centre upwards
 HALF_RIM_LOW = -0.15
 FOLDED_CLEARANCE = 0.012  # metres between a folded temple's tip and the far hinge
 LENS_THICKNESS = {"full": 0.0015, "top": 0.002, "none": 0.0025}
