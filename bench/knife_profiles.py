@@ -57,7 +57,8 @@ def profile(cells: np.ndarray, graspable: np.ndarray) -> tuple[float, float, flo
             t.append(np.ptp(p[m, 2]) + 1)
         return float(np.median(w)), float(np.median(t))
 
-    return (*widths(graspable), *widths(p[:, 0] > 0.2 * p[:, 0].max()), float(np.quantile(axial(cells, graspable)[graspable], 0.98)))
+    along = (p[:, 0] - p[:, 0].min()) / np.ptp(p[:, 0])  # axial(cells, graspable), from the axes already found
+    return (*widths(graspable), *widths(p[:, 0] > 0.2 * p[:, 0].max()), float(np.quantile(along[graspable], 0.98)))
 
 
 def real_profiles() -> np.ndarray | None:
