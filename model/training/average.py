@@ -17,8 +17,7 @@ from pathlib import Path
 
 import torch
 
-from model.network.build import build_network
-from model.training.train import SNAPSHOT_KEYS, Validation
+from model.training.train import SNAPSHOT_KEYS, score_state
 
 
 class AverageError(ValueError):
@@ -59,10 +58,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--data", type=Path, default=Path("data"))
     args = parser.parse_args(argv)
     state = average_snapshots(args.snapshots)
-    model = build_network(state["config"])
-    model.load_state_dict(state["model"])
-    torch.set_num_threads(int(state["config"].get("threads", 2)))
-    scores = Validation.load(state["config"], args.data).score(model)
+    scores = score_state(state["config"], args.data, state["model"])[0]
     # The card's best_val_gmiou then reads the average's own validation score.
     state["best"] = scores.gmiou
     args.out.parent.mkdir(parents=True, exist_ok=True)

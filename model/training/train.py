@@ -275,12 +275,12 @@ def train(config: dict, out_root: Path, data_dir: Path, resume: bool = False, ma
     return run
 
 
-def score_weights(config: dict, data_dir: Path, weights: Path) -> tuple[SegmentationScores, dict[str, float]]:
-    """Other weights (exported, or a checkpoint) on a config's own validation sets and graph, so
-    a run and the weights it should match are judged by one yardstick."""
+def score_state(config: dict, data_dir: Path, state: dict) -> tuple[SegmentationScores, dict[str, float]]:
+    """A state dict (another run's weights, an average of epochs) on a config's own validation
+    sets and graph, so a run and the weights it should match are judged by one yardstick."""
     torch.set_num_threads(int(config.get("threads", 2)))
     model = build_network(config)
-    model.load_state_dict(initial_weights(weights))
+    model.load_state_dict(state)
     return Validation.load(config, data_dir).score_each(model)
 
 
@@ -299,7 +299,7 @@ def main(argv: list[str] | None = None) -> None:
     except ConfigError as error:
         raise SystemExit(str(error)) from None
     if args.score:
-        scores, each = score_weights(config, args.data, args.score)
+        scores, each = score_state(config, args.data, initial_weights(args.score))
         sets = ", ".join(f"{name} {value:.2f}" for name, value in each.items())
         per_class = ", ".join(f"{name} {value:.2f}" for name, value in scores.per_class.items())
         print(f"{args.score}: validation gmIoU {scores.gmiou:.2f} ({sets}; {per_class})")
