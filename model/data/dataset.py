@@ -27,7 +27,7 @@ SPLIT_FRACTIONS = (0.70, 0.15, 0.15)
 VARIANTS = ("noise_0.01", "noise_0.02", "uneven_density", "partial_view", "so3")
 DENSE_SAMPLES = 8192
 # clouds as clients send them (model.data.protocols), for training; resampled as the service does
-SENSOR_KINDS = ("single_view", "sparse", "voxel")
+SENSOR_KINDS = ("single_view", "sparse", "voxel", "voxel_view", "sparse_view")
 OUTLIER_SHARE = 0.01  # at most this share of a single view's points are stray returns
 
 
@@ -189,7 +189,7 @@ def sensor_cloud(kind: str, dense: np.ndarray, dense_labels: np.ndarray, rng: np
     the repeated points of a sparse upload as the network is served them."""
     cloud = protocols.client_cloud(kind, dense, dense_labels, rng)
     points, labels = cloud.points, cloud.labels
-    if kind == "single_view":
+    if kind in ("single_view", "voxel_view", "sparse_view"):
         points, labels = with_outliers(points, labels, rng)
     keep = resample_indices(len(points), POINTS_PER_SHAPE)
     unit, _, _ = normalize_points(points[keep])
@@ -223,9 +223,7 @@ def build_dataset(out_dir: Path, seed: int = 0, per_class: int = 200, variants: 
                 save_split(make_variant(name, split), out_dir / f"test_{name}.npz")
     summary["seconds"] = round(time.perf_counter() - started, 1)
     # what joining the parts left out (model.data.generate.combine), for the README's data table
-    summary["hidden_area_share"] = {
-        c.name: round(float(np.mean([hidden for cls, hidden, _ in joins if cls == c.id])), 4) for c in CLASSES
-    }
+    summary["hidden_area_share"] = {c.name: round(float(np.mean([hidden for cls, hidden, _ in joins if cls == c.id])), 4) for c in CLASSES}
     summary["parts_not_joined"] = sum(not joined for _, _, joined in joins)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

@@ -103,14 +103,29 @@ def any_pose(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -
     return ClientCloud(cloud.points, cloud.labels, "any")
 
 
+def voxel_view(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:
+    """``single_view`` of a 32-cell voxel map: a camera's view of a coarse object, a few hundred
+    points on a grid (what ``single_view`` sends for a real voxel object; training only)."""
+    return single_view(*voxelize(points, labels, rng), rng)
+
+
+def sparse_view(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:
+    """``single_view`` of a 300-1,000-point sample: a far camera's view, 100-500 points (training only)."""
+    n = min(int(rng.integers(SPARSE_POINTS[0], SPARSE_POINTS[1] + 1)), len(points))
+    keep = np.sort(rng.choice(len(points), n, replace=False))
+    return single_view(points[keep], labels[keep], rng)
+
+
 TRANSFORMS = {"tabletop": tabletop, "single_view": single_view, "sparse": sparse, "voxel": voxel, "any_pose": any_pose}
+# the protocols composed, for training: a single view of an object that is already coarse
+TRAINING_TRANSFORMS = {**TRANSFORMS, "voxel_view": voxel_view, "sparse_view": sparse_view}
 
 
 def client_cloud(protocol: str, points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:
     """The cloud a client following ``protocol`` sends for an object sampled as ``points``."""
-    if protocol not in TRANSFORMS:
-        raise ValueError(f"unknown protocol {protocol!r}; choose from {list(PROTOCOLS)}")
-    return TRANSFORMS[protocol](np.asarray(points, dtype=np.float64), np.asarray(labels, dtype=np.uint8), rng)
+    if protocol not in TRAINING_TRANSFORMS:
+        raise ValueError(f"unknown protocol {protocol!r}; choose from {list(TRAINING_TRANSFORMS)}")
+    return TRAINING_TRANSFORMS[protocol](np.asarray(points, dtype=np.float64), np.asarray(labels, dtype=np.uint8), rng)
 
 
 def end_correct(predicted: np.ndarray, truth: np.ndarray, points: np.ndarray) -> bool:

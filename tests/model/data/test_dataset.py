@@ -1,8 +1,20 @@
 import hashlib
 
 import numpy as np
+import pytest
 
-from model.data.dataset import VARIANTS, build_dataset, graspable_share_table, load_split, make_variant, split_assignment
+from model.classes import resolve_class
+from model.data.dataset import (
+    SENSOR_KINDS,
+    VARIANTS,
+    build_dataset,
+    dense_sample,
+    graspable_share_table,
+    load_split,
+    make_variant,
+    sensor_cloud,
+    split_assignment,
+)
 
 
 def _digest(path):
@@ -53,3 +65,17 @@ def test_variants_are_deterministic_and_perturbed(tmp_path):
         assert np.array_equal(a.points, b.points), name
         assert a.points.shape == test.points.shape and not np.array_equal(a.points, test.points), name
         assert np.allclose(np.linalg.norm(a.points, axis=2).max(axis=1), 1.0, atol=0.1) or name.startswith("noise")
+
+
+@pytest.mark.parametrize("kind", SENSOR_KINDS)
+def test_every_sensor_kind_trains_on_a_served_cloud_with_both_parts(kind):
+    """Each training kind ends as the service feeds the network: 2,048 points in the unit sphere,
+    with one label per point and the mug's handle still in some of the draws."""
+    dense, labels = dense_sample(resolve_class("mug").id, 7)
+    shares = []
+    for seed in range(4):
+        points, cloud_labels = sensor_cloud(kind, dense, labels, np.random.default_rng(seed))
+        assert points.shape == (2048, 3) and cloud_labels.shape == (2048,)
+        assert np.linalg.norm(points, axis=1).max() == pytest.approx(1.0, abs=1e-5)
+        shares.append(cloud_labels.mean())
+    assert max(shares) > 0.0 and min(shares) < 0.5

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from model.data.protocols import PROTOCOLS, camera_view, client_cloud, end_correct, sparse, tabletop, voxelize
+from model.data.protocols import PROTOCOLS, camera_view, client_cloud, end_correct, sparse, sparse_view, tabletop, voxel_view, voxelize
 
 
 def sphere(n: int = 4000, seed: int = 0) -> np.ndarray:
@@ -62,6 +62,19 @@ def test_voxel_centres_lie_inside_the_grid_one_per_occupied_cell():
     occupied = np.unique(np.minimum(((points - low) / size).astype(int), 31), axis=0)
     assert len(occupied) == len(centres)
     assert np.mean(cell_labels == (centres[:, 0] > 0)) > 0.97  # labels follow their cell's points
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_views_of_coarse_objects_see_one_side_of_a_voxel_map_or_a_sparse_sample(seed):
+    points = sphere(20000)
+    labels = (points[:, 0] > 0).astype(np.uint8)
+    centres, _ = voxelize(points, labels, np.random.default_rng(seed))
+    view = voxel_view(points, labels, np.random.default_rng(seed))
+    # a camera sees about half of the occupied cells, not every one, and no more points than cells
+    assert 0.2 * len(centres) < len(view.points) < 0.7 * len(centres)
+    few = sparse_view(points, labels, np.random.default_rng(seed))
+    assert 60 <= len(few.points) <= 700 and len(few.labels) == len(few.points)
+    assert client_cloud("voxel_view", points, labels, np.random.default_rng(seed)).orientation == "up"
 
 
 def test_any_pose_asks_for_orientation_any_and_every_protocol_keeps_labels_aligned():
