@@ -69,11 +69,18 @@ def single_view(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator
     return tabletop(seen, labels[keep], rng)
 
 
-def sparse(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, count: tuple[int, int] = SPARSE_POINTS) -> ClientCloud:
-    """``tabletop`` with only 300-1,000 of the points (a far or coarse sensor)."""
+def subsample(
+    points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, count: tuple[int, int] = SPARSE_POINTS
+) -> tuple[np.ndarray, np.ndarray]:
+    """A random ``count[0]``-``count[1]`` of the points, in their order, with their labels."""
     n = min(int(rng.integers(count[0], count[1] + 1)), len(points))
     keep = np.sort(rng.choice(len(points), n, replace=False))
-    return tabletop(points[keep], labels[keep], rng)
+    return points[keep], labels[keep]
+
+
+def sparse(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, count: tuple[int, int] = SPARSE_POINTS) -> ClientCloud:
+    """``tabletop`` with only 300-1,000 of the points (a far or coarse sensor)."""
+    return tabletop(*subsample(points, labels, rng, count), rng)
 
 
 def voxelize(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, cells: int = VOXEL_CELLS) -> tuple[np.ndarray, np.ndarray]:
@@ -111,9 +118,7 @@ def voxel_view(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator)
 
 def sparse_view(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:
     """``single_view`` of a 300-1,000-point sample: a far camera's view, 100-500 points (training only)."""
-    n = min(int(rng.integers(SPARSE_POINTS[0], SPARSE_POINTS[1] + 1)), len(points))
-    keep = np.sort(rng.choice(len(points), n, replace=False))
-    return single_view(points[keep], labels[keep], rng)
+    return single_view(*subsample(points, labels, rng), rng)
 
 
 TRANSFORMS = {"tabletop": tabletop, "single_view": single_view, "sparse": sparse, "voxel": voxel, "any_pose": any_pose}
