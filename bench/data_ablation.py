@@ -33,6 +33,7 @@ from pathlib import Path
 
 import torch
 
+from model.card import ModelCard
 from model.classes import class_names
 from model.data.realdata import DEFAULT_ROOT
 from model.evaluation.protocols import real_objects, score_protocol
@@ -48,12 +49,11 @@ REAL_PROTOCOLS = ("tabletop", "single_view")
 COARSE_VIEWS = ("voxel_view", "sparse_view")
 
 
-def served_with(state: dict, config: dict, weights: Path) -> Segmenter:
-    """The served path (the shipped card's resampling, graph and smoothing) around other weights."""
-    shipped = Segmenter.from_file(weights)
+def served_with(state: dict, config: dict, card: ModelCard) -> Segmenter:
+    """The served path (the card's resampling, graph and smoothing) around other weights."""
     network = build_network(config)
     network.load_state_dict(state)
-    return Segmenter(network.eval(), shipped.card)
+    return Segmenter(network.eval(), card)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     base = load_config(CONFIG)
     real = real_objects(args.realdata) if args.realdata.is_dir() else []
+    card = Segmenter.from_file(args.weights).card
     mix = base["augmentation"]["resample"]
     cells = [("shipped weights (no fine-tune)", None, None)]
     for generator, data in (("before sub-types", args.old_data), ("with sub-types", args.data)):
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> None:
         scores, each = score_state(base, args.data, state)
         real_cells = []
         if real:
-            segmenter = served_with(state, base, args.weights)
+            segmenter = served_with(state, base, card)
             for protocol in REAL_PROTOCOLS:
                 result = score_protocol(segmenter, real, protocol, progress=False).scores.per_class
                 real_cells += [f"{result['mug']:.2f}", f"{result['knife']:.2f}"]

@@ -29,6 +29,7 @@ DENSE_SAMPLES = 8192
 # clouds as clients send them (model.data.protocols), for training; resampled as the service does
 SENSOR_KINDS = ("single_view", "sparse", "voxel", "voxel_view", "sparse_view")
 OUTLIER_SHARE = 0.01  # at most this share of a single view's points are stray returns
+VIEW_KINDS = ("single_view", "voxel_view", "sparse_view")  # the kinds one camera sees, stray returns and all
 
 
 @dataclass
@@ -189,7 +190,7 @@ def sensor_cloud(kind: str, dense: np.ndarray, dense_labels: np.ndarray, rng: np
     the repeated points of a sparse upload as the network is served them."""
     cloud = protocols.client_cloud(kind, dense, dense_labels, rng)
     points, labels = cloud.points, cloud.labels
-    if kind in ("single_view", "voxel_view", "sparse_view"):
+    if kind in VIEW_KINDS:
         points, labels = with_outliers(points, labels, rng)
     keep = resample_indices(len(points), POINTS_PER_SHAPE)
     unit, _, _ = normalize_points(points[keep])
