@@ -13,6 +13,8 @@ from pathlib import Path
 
 import torch
 
+import model.network.topk  # noqa: F401  (the operator the exported network calls: load it first)
+
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "weights" / "graspseg_dgcnn.pt"
 
 

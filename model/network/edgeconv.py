@@ -7,11 +7,13 @@ rather than multiplying (see reports/performance.md, produced by bench/performan
   W [x_j - x_i, x_i] = W_a x_j + (W_b - W_a) x_i: every point is projected once and the
   projections are gathered, instead of materialising and multiplying a (2C, N, k) tensor.
   In eval mode the batch norm after it is folded into the two projections as well.
-- Edge tensors are laid out (B, C, k, N), neighbour-major, so the max over neighbours is an
-  element-wise max of k contiguous slices (``amax``, which also skips the arg-max indices).
+- In eval mode the projected features are point-major (B, N, C), so gathering a neighbour
+  copies one contiguous row, and the max over neighbours is an element-wise max of contiguous
+  (N, C) slices (``amax``, which also skips the arg-max indices). Training keeps the
+  channel-major (B, C, k, N) edge tensor that batch norm over edges needs.
 - k-NN ranks j by 2 x_i.x_j - |x_j|^2 (the -|x_i|^2 term is the same along a row) in one
-  matrix product of augmented features. (A two-stage top-k over 32-wide blocks measured no
-  faster than one ``topk``, so it is not used.)
+  matrix product of augmented features, and takes each row's k largest with the block-pruned
+  selection of ``model.network.topk`` instead of ``torch.topk``, which partially sorts every row.
 
 The weights keep the reference layout (one 1x1 conv over 2C channels), so checkpoints are
 interchangeable with the textbook implementation, which ``forward_reference`` and
@@ -23,11 +25,12 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from model.network import topk as _topk  # noqa: F401  (registers torch.ops.graspseg.topk_indices)
 from model.network.layers import PointwiseBlock, fold_batch_norm, run_reference
 
 
 def knn(x: Tensor, k: int) -> Tensor:
-    """(B, C, N) features -> (B, N, k) indices of the k nearest, self first.
+    """(B, C, N) features -> (B, N, k) indices of the k nearest, nearest (self) first.
 
     Ranks j by 2 x_i.x_j - |x_j|^2 (the -|x_i|^2 term is the same along a row), computed as one
     matrix product of augmented features [2 x_i, -1] . [x_j, |x_j|^2], so the (N, N) score
@@ -36,7 +39,7 @@ def knn(x: Tensor, k: int) -> Tensor:
     sq = (x * x).sum(dim=1, keepdim=True)  # (B, 1, N)
     rows = torch.cat([2.0 * x, -torch.ones_like(sq)], dim=1).transpose(1, 2)  # (B, N, C + 1)
     cols = torch.cat([x, sq], dim=1)  # (B, C + 1, N)
-    return torch.bmm(rows, cols).topk(k, dim=-1).indices
+    return torch.ops.graspseg.topk_indices(torch.bmm(rows, cols), k)
 
 
 def gather(x: Tensor, idx: Tensor) -> Tensor:
@@ -69,38 +72,45 @@ def reference_edge_features(x: Tensor, idx: Tensor) -> Tensor:
 NEIGHBOUR_CHUNK = 5  # neighbour slots per step of the eval-mode EdgeConv
 
 
-def _chunk_index(idx: Tensor, start: int, width: int, channels: int) -> Tensor:
-    """(B, N, k) -> (B, C, width x N): neighbour slots start..start+width, for ``torch.gather``."""
+def _slot_rows(idx: Tensor) -> Tensor:
+    """(B, N, k) neighbour indices -> (B, k, N) rows of the flattened (B x N, C) point-major
+    features: slot-major, so a chunk of slots is one contiguous run of row numbers."""
     b, n, _ = idx.shape
-    return idx[:, :, start : start + width].transpose(1, 2).reshape(b, 1, width * n).expand(b, channels, width * n)
+    offsets = (torch.arange(b, device=idx.device) * n).view(b, 1, 1)
+    return (idx + offsets).transpose(1, 2).contiguous()
 
 
 def max_gathered(x: Tensor, idx: Tensor, chunk: int = NEIGHBOUR_CHUNK) -> Tensor:
-    """(B, C, N), (B, N, k) -> (B, C, N): the max of each point's neighbours' features.
+    """(B, N, C) point-major features, (B, N, k) -> (B, N, C): the max of each point's neighbours'.
 
-    Taken ``NEIGHBOUR_CHUNK`` neighbour slots at a time with a running max, so the gathered
-    features of one chunk stay in cache where the whole (B, C, k, N) tensor would not: the blocks
-    are bound by memory rather than arithmetic, most of all on one core, which is what each of
-    two forwards side by side gets (bench/performance.py times the whole network both ways)."""
-    b, c, n = x.shape
+    Point-major, so gathering a neighbour copies one contiguous row of C floats (``index_select``)
+    where the channel-major ``torch.gather`` reads C scattered floats, one per channel; and
+    ``NEIGHBOUR_CHUNK`` slots at a time with a running max, so a chunk's rows stay in cache where
+    the whole (B, k, N, C) tensor would not. The blocks are bound by memory rather than
+    arithmetic, most of all on one core, which is what each of two forwards side by side gets
+    (bench/performance.py times the whole network both ways)."""
+    b, n, c = x.shape
+    rows, flat = _slot_rows(idx), x.reshape(b * n, c)
     out = torch.empty(0)
     for start in range(0, idx.shape[2], chunk):
         width = min(chunk, idx.shape[2] - start)
-        y = torch.gather(x, 2, _chunk_index(idx, start, width, c)).view(b, c, width, n).amax(dim=2)
+        y = flat.index_select(0, rows[:, start : start + width].reshape(-1)).view(b, width, n, c).amax(dim=1)
         out = y if start == 0 else torch.maximum(out, y)
     return out
 
 
 def max_edge_layer(neighbour: Tensor, centre: Tensor, idx: Tensor, weight: Tensor, chunk: int = NEIGHBOUR_CHUNK) -> Tensor:
-    """max over neighbours j of ``weight @ leaky_relu(neighbour_j + centre)``: EdgeConv's second
-    layer before its bias and activation (both commute with the max), chunked as ``max_gathered``."""
-    b, c, n = neighbour.shape
+    """max over neighbours j of ``leaky_relu(neighbour_j + centre) @ weight.T``, point-major
+    (B, N, C) in and (B, N, O) out: EdgeConv's second layer before its bias and activation (both
+    commute with the max), gathered and chunked as ``max_gathered``."""
+    b, n, c = neighbour.shape
+    rows, flat, wt = _slot_rows(idx), neighbour.reshape(b * n, c), weight.t()
     out = torch.empty(0)
     for start in range(0, idx.shape[2], chunk):
         width = min(chunk, idx.shape[2] - start)
-        h = torch.gather(neighbour, 2, _chunk_index(idx, start, width, c)).view(b, c, width, n).add_(centre.unsqueeze(2))
+        h = flat.index_select(0, rows[:, start : start + width].reshape(-1)).view(b, width, n, c).add_(centre.unsqueeze(1))
         h = nn.functional.leaky_relu(h, 0.2, inplace=True)
-        y = torch.matmul(weight, h.view(b, c, width * n)).view(b, weight.shape[0], width, n).amax(dim=2)
+        y = torch.matmul(h.view(b, width * n, c), wt).view(b, width, n, weight.shape[0]).amax(dim=1)
         out = y if start == 0 else torch.maximum(out, y)
     return out
 
@@ -133,15 +143,17 @@ class EdgeConv(nn.Module):
             return self.rest(h).amax(dim=2)
         bn = self.first_bn
         scale, shift = fold_batch_norm(bn.weight, bn.bias, bn.running_mean, bn.running_var, self.eps)
-        shift = shift.unsqueeze(1)
-        proj_neighbour = torch.matmul(w_neighbour * scale.unsqueeze(1), x)  # (B, C', N)
-        proj_centre = torch.matmul(w_centre * scale.unsqueeze(1), x).add_(shift)
+        # point-major (B, N, C') projections: see ``max_gathered``
+        points = x.transpose(1, 2)
+        proj_neighbour = torch.matmul(points, (w_neighbour * scale.unsqueeze(1)).t())
+        proj_centre = torch.matmul(points, (w_centre * scale.unsqueeze(1)).t()).add_(shift)
         # LeakyReLU is increasing, so the max over neighbours is taken before the last activation.
         if self.single_layer:
-            return nn.functional.leaky_relu(max_gathered(proj_neighbour, idx).add_(proj_centre), 0.2, inplace=True)
+            out = max_gathered(proj_neighbour, idx).add_(proj_centre)
         else:
             w2, b2 = self.rest.folded()
-            return nn.functional.leaky_relu(max_edge_layer(proj_neighbour, proj_centre, idx, w2).add_(b2), 0.2, inplace=True)
+            out = max_edge_layer(proj_neighbour, proj_centre, idx, w2).add_(b2.squeeze(1))
+        return nn.functional.leaky_relu(out, 0.2, inplace=True).transpose(1, 2).contiguous()
 
     def forward_reference(self, x: Tensor, idx: Tensor) -> Tensor:
         """The same layer computed on the materialised edge tensor (tests and benchmarks)."""

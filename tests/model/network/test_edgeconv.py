@@ -57,7 +57,10 @@ def test_chunked_max_over_neighbours_equals_one_max(k):
     x, centre = torch.randn(2, 16, 300), torch.randn(2, 16, 300)
     idx = torch.randint(0, 300, (2, 300, k))
     weight = torch.randn(24, 16)
-    assert torch.equal(max_gathered(x, idx), gather(x, idx).amax(dim=2))
+    point_major = x.transpose(1, 2).contiguous()  # (B, N, C), as the eval-mode layer lays them out
+    assert torch.equal(max_gathered(point_major, idx), gather(x, idx).amax(dim=2).transpose(1, 2))
     edges = torch.nn.functional.leaky_relu(gather(x, idx) + centre.unsqueeze(2), 0.2)
     whole = torch.matmul(weight, edges.reshape(2, 16, -1)).view(2, 24, k, 300).amax(dim=2)
-    assert torch.allclose(max_edge_layer(x, centre, idx, weight), whole, atol=1e-5)
+    fast = max_edge_layer(point_major, centre.transpose(1, 2).contiguous(), idx, weight)
+    assert fast.shape == (2, 300, 24)
+    assert torch.allclose(fast, whole.transpose(1, 2), atol=1e-5)
