@@ -11,7 +11,11 @@ warm-up, measured in this one run.
 
 from __future__ import annotations
 
+import model as _package  # noqa: F401  (first, before torch, as in the service: OpenMP's wait policy, model/__init__.py)
+
+# isort: split
 import argparse
+import contextlib
 import copy
 import csv
 import io
@@ -23,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import httpx
@@ -35,6 +40,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from soak import free_port, rss_kb, start_server  # noqa: E402
 
+import model.network.dgcnn as dgcnn  # noqa: E402
 from app.schemas import segment_response  # noqa: E402
 from model.classes import CLASSES, resolve_class  # noqa: E402
 from model.data.generate import sample_shape  # noqa: E402
@@ -44,7 +50,7 @@ from model.inference import Segmenter  # noqa: E402
 from model.io.pointcloud import write_ply  # noqa: E402
 from model.network.build import build_network  # noqa: E402
 from model.network.dgcnn import class_part_scores  # noqa: E402
-from model.network.edgeconv import reference_knn  # noqa: E402
+from model.network.edgeconv import knn, reference_knn  # noqa: E402
 from model.network.layers import run_reference  # noqa: E402
 from model.network.reference import reference_forward  # noqa: E402
 from model.pipeline import segment_upload  # noqa: E402
@@ -95,6 +101,23 @@ def network_inputs(cloud: np.ndarray, class_id: int, k: int, method: str) -> tup
     return torch.from_numpy(unit).T.unsqueeze(0).contiguous(), torch.tensor([class_id]), torch.from_numpy(nb.indices).unsqueeze(0)
 
 
+def torch_topk_knn(x: torch.Tensor, k: int) -> torch.Tensor:
+    """The network's k-NN with ``torch.topk`` for the selection, as 1.4.0 and earlier served it."""
+    sq = (x * x).sum(dim=1, keepdim=True)
+    rows = torch.cat([2.0 * x, -torch.ones_like(sq)], dim=1).transpose(1, 2)
+    return torch.bmm(rows, torch.cat([x, sq], dim=1)).topk(k, dim=-1).indices
+
+
+@contextlib.contextmanager
+def knn_selection(fn):
+    """The eager network's feature-space k-NN swapped for ``fn`` while the block runs."""
+    saved, dgcnn.knn = dgcnn.knn, fn
+    try:
+        yield
+    finally:
+        dgcnn.knn = saved
+
+
 def forward_section(weights: Path, repeats: int) -> tuple[list[str], dict[str, float]]:
     """Shipped TorchScript against the textbook eager forward on the same weights and input."""
     scripted, card = load_torchscript(weights)
@@ -127,15 +150,25 @@ def forward_section(weights: Path, repeats: int) -> tuple[list[str], dict[str, f
 
         return call
 
-    # Interleaved, so that the three see the same machine: its speed swings from minute to minute.
-    (ref_med, ref_p95), (eager_med, eager_p95), (ts_med, ts_p95) = timed_interleaved([reference, run(eager), run(scripted)], repeats)
+    def eager_torch_topk() -> None:
+        with knn_selection(torch_topk_knn), torch.inference_mode():
+            eager(*inputs)
+
+    with knn_selection(torch_topk_knn), torch.inference_mode():
+        topk_diff = float((eager(*inputs) - ref).abs().max())
+    # Interleaved, so that the four see the same machine: its speed swings from minute to minute.
+    (ref_med, ref_p95), (topk_med, topk_p95), (eager_med, eager_p95), (ts_med, ts_p95) = timed_interleaved(
+        [reference, eager_torch_topk, run(eager), run(scripted)], repeats
+    )
     torch.set_num_threads(1)  # what each of two forwards side by side gets (model.threads.SharedCores)
-    ((one_med, one_p95),) = timed_interleaved([run(scripted)], repeats)
+    (one_topk_med, one_topk_p95), (one_med, one_p95) = timed_interleaved([eager_torch_topk, run(scripted)], repeats)
     torch.set_num_threads(2)
     rows = [
         ("textbook eager reference (materialised edges, no_grad)", ref_med, ref_p95, 0.0),
+        ("this repo's eager network, k-NN selected by `torch.topk` (as up to 1.4.0)", topk_med, topk_p95, topk_diff),
         ("this repo's eager network (inference_mode)", eager_med, eager_p95, float((fast - ref).abs().max())),
         ("shipped TorchScript (what the service runs)", ts_med, ts_p95, float((served - ref).abs().max())),
+        ("eager, `torch.topk` k-NN, on 1 thread", one_topk_med, one_topk_p95, topk_diff),
         ("shipped TorchScript on 1 thread (two forwards side by side)", one_med, one_p95, float((served - ref).abs().max())),
     ]
     cls = inputs[1]
@@ -176,7 +209,7 @@ def forward_section(weights: Path, repeats: int) -> tuple[list[str], dict[str, f
         "forward_ms": ts_med,
         "forward_one_thread_ms": one_med,
         "speedup": ref_med / ts_med,
-        "diff32": rows[2][3],
+        "diff32": rows[3][3],
         "diff64": max(row[1] for row in exact),
         "served_exact": sum(row[2] < 1e-4 for row in exact),
         "reference_exact": sum(row[3] < 1e-4 for row in exact),
@@ -184,6 +217,117 @@ def forward_section(weights: Path, repeats: int) -> tuple[list[str], dict[str, f
         "same_labels": same_labels,
     }
     return lines, summary
+
+
+def alternatives_section(weights: Path, repeats: int) -> list[str]:
+    """What else was tried for the forward on this CPU, each timed beside what is served."""
+    scripted, card = load_torchscript(weights)
+    eager = build_network({"k": card["k"], "architecture": card.get("architecture", "dgcnn")})
+    eager.load_state_dict(torch.export.load(str(weights.with_suffix(".pt2"))).state_dict)
+    eager.eval()
+    inputs = network_inputs(bench_cloud(card["points"]), resolve_class("mug").id, card["k"], card["neighbourhood"]["method"])
+    lines = [
+        "| tried | what is served, ms | the alternative, ms | max abs difference | kept? |",
+        "|---|---|---|---|---|",
+    ]
+
+    def call(fn, *args):
+        def run() -> None:
+            with torch.inference_mode():
+                fn(*args)
+
+        return run
+
+    with torch.inference_mode():
+        served = scripted(*inputs)
+    try:
+        started = time.perf_counter()
+        compiled = torch.compile(eager, dynamic=False)
+        with torch.inference_mode():
+            diff = float((compiled(*inputs) - served).abs().max())
+        seconds = time.perf_counter() - started
+        (ts_med, _), (c_med, _) = timed_interleaved([call(scripted, *inputs), call(compiled, *inputs)], repeats)
+        verdict = "no: slower" if c_med >= ts_med else "no: a compiler in the image and a compile at start-up"
+        lines.append(
+            f"| `torch.compile` (inductor, fixed shape; compiled in {seconds:.0f} s), whole forward | {ts_med:.1f} | {c_med:.1f} | "
+            f"{diff:.1e} | {verdict} |"
+        )
+    except Exception as exc:  # no C++ compiler, or inductor refuses the graph
+        lines.append(f"| `torch.compile` (inductor), whole forward | | failed: {type(exc).__name__} | | no |")
+    feats = torch.randn(1, 64, card["points"], generator=torch.Generator().manual_seed(0))
+    for threads in (2, 1):
+        torch.set_num_threads(threads)
+        (op_med, _), (tk_med, _) = timed_interleaved([call(knn, feats, card["k"]), call(torch_topk_knn, feats, card["k"])], repeats)
+        same = bool(torch.equal(knn(feats, card["k"]), torch_topk_knn(feats, card["k"])))
+        lines.append(
+            f"| one feature-space k-NN (64 channels) with `torch.topk`, {threads} thread{'s' * (threads > 1)} | {op_med:.1f} | "
+            f"{tk_med:.1f} | {'same indices' if same else 'indices differ'} | no: the registered top-k is served |"
+        )
+    torch.set_num_threads(2)
+    lift = eager.lift
+    w, b = lift.folded()
+    local = torch.randn(card["points"], w.shape[1], generator=torch.Generator().manual_seed(1))
+    linear = torch.nn.Linear(w.shape[1], w.shape[0])
+    with torch.no_grad():
+        linear.weight.copy_(w)
+        linear.bias.copy_(b.squeeze(1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # torch.ao.quantization is deprecated in favour of torchao
+        quantised = torch.ao.quantization.quantize_dynamic(torch.nn.Sequential(linear), {torch.nn.Linear}, dtype=torch.qint8)
+        with torch.inference_mode():
+            exact = linear(local)
+            rel = float((quantised(local) - exact).abs().max() / exact.abs().max())
+        (f_med, _), (q_med, _) = timed_interleaved([call(linear, local), call(quantised, local)], repeats)
+    lines.append(
+        f"| dynamic int8 (fbgemm) for the 1024-d lift ({card['points']} x {w.shape[1]} -> {w.shape[0]}), the largest "
+        f"per-point product | {f_med:.2f} | {q_med:.2f} | {rel:.1%} of the largest output | no: deprecated API, "
+        "error a few per cent per layer, and the edge layers (64 channels) gain nothing |"
+    )
+    lw, lx = w.to(torch.bfloat16), local.t().contiguous().to(torch.bfloat16)
+    (f_med, _), (h_med, _) = timed_interleaved([call(torch.matmul, w, local.t()), call(torch.matmul, lw, lx)], max(3, repeats // 5))
+    lines.append(f"| bfloat16 for the same product | {f_med:.2f} | {h_med:.1f} | | no: this CPU has no bf16 arithmetic (AVX2 only) |")
+    passive, spinning = wait_policy_forwards(weights, repeats)
+    lines.append(
+        f"| OpenMP's default wait (workers spin after each region) instead of `OMP_WAIT_POLICY=PASSIVE` (`model/__init__.py`), "
+        f"whole forward, 2 threads | {passive:.1f} | {spinning:.1f} | | no: spinning workers hold the core the top-k's second half needs |"
+    )
+    lines += [
+        "",
+        "Each row times what is served and the alternative interleaved, after warm-ups, on the same input; the wait "
+        "policy, which OpenMP reads once when torch loads, in fresh processes taking turns.",
+    ]
+    return lines
+
+
+WAIT_POLICY_PROBE = """
+import sys, time, torch  # torch first: OpenMP takes its wait policy from this environment, not from model/__init__.py
+import numpy as np
+sys.path.insert(0, {bench!r})
+from performance import bench_cloud, network_inputs
+from model.classes import resolve_class
+from model.weights import load_torchscript
+net, card = load_torchscript({weights!r})
+inputs = network_inputs(bench_cloud(card["points"]), resolve_class("mug").id, card["k"], card["neighbourhood"]["method"])
+torch.set_num_threads(2)
+times = []
+with torch.inference_mode():
+    for i in range({repeats} + 3):
+        t = time.perf_counter(); net(*inputs); times.append(time.perf_counter() - t)
+print(1000 * float(np.median(times[3:])))
+"""
+
+
+def wait_policy_forwards(weights: Path, repeats: int, rounds: int = 3) -> tuple[float, float]:
+    """Median forward ms with OpenMP waiting passively and with its default spinning, each in
+    fresh processes (the policy is read once per process), taking turns ``rounds`` times."""
+    code = WAIT_POLICY_PROBE.format(bench=str(ROOT / "bench"), weights=str(weights), repeats=repeats)
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    passive, spinning = [], []
+    for _ in range(rounds):
+        for policy, out in (({"OMP_WAIT_POLICY": "PASSIVE"}, passive), ({}, spinning)):
+            done = subprocess.run([sys.executable, "-c", code], env={**env, **policy}, capture_output=True, text=True, check=True)
+            out.append(float(done.stdout.strip().splitlines()[-1]))
+    return float(np.median(passive)), float(np.median(spinning))
 
 
 @torch.no_grad()
@@ -439,6 +583,8 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     fwd_lines, fwd = forward_section(args.weights, args.repeats)
     print("\n".join(fwd_lines), flush=True)
+    tried_lines = alternatives_section(args.weights, args.repeats)
+    print("\n".join(tried_lines), flush=True)
     stage_lines, stages = stages_section(args.weights, args.repeats)
     print("\n".join(stage_lines), flush=True)
     http_lines, http, same = ([], {}, {}) if args.no_http else http_section(args.weights)
@@ -490,6 +636,10 @@ def main(argv: list[str] | None = None) -> int:
         "## Network forward",
         "",
         *fwd_lines,
+        "",
+        "## Tried for the forward, not served",
+        "",
+        *tried_lines,
         "",
         "## Stages of one request (no HTTP)",
         "",

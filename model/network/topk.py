@@ -82,15 +82,15 @@ def _kth_largest(vals: np.ndarray, n: int, k: int) -> float:
 @njit(cache=_CACHE, nogil=True, boundscheck=False)
 def _select_rows(scores: np.ndarray, k: int, out: np.ndarray, first: int, last: int) -> int:
     """Rows ``first:last`` of ``out`` (R, k) get the indices of their row's k largest scores,
-    largest first, ties in index order. Returns how many rows had fewer than k comparable
-    scores (NaN), which the caller recomputes with ``torch.topk``."""
+    largest first, ties in index order. Returns how many rows came out with fewer than k
+    candidates, which only NaN scores cause; the caller then recomputes with ``torch.topk``."""
     m = scores.shape[1]
     blocks = m // BLOCK
-    block_max = np.empty(max(blocks, 1), np.float32)
-    scratch = np.empty(m, np.float32)
-    values = np.empty(m, np.float32)
+    block_max = np.empty(max(blocks, 1), scores.dtype)
+    scratch = np.empty(m, scores.dtype)
+    values = np.empty(m, scores.dtype)
     columns = np.empty(m, np.int64)
-    picked = np.empty(k, np.float32)
+    picked = np.empty(k, scores.dtype)
     bad = 0
     for i in range(first, last):
         row = scores[i]
@@ -153,8 +153,8 @@ def _pool() -> ThreadPoolExecutor:
 
 
 def select(scores: np.ndarray, k: int, threads: int = 1) -> np.ndarray:
-    """(R, M) float32 C-contiguous scores -> (R, k) int64 indices of each row's k largest,
-    largest first; rows split over ``threads`` threads."""
+    """(R, M) float32 or float64 C-contiguous scores -> (R, k) int64 indices of each row's k
+    largest, largest first; rows split over ``threads`` threads."""
     rows = scores.shape[0]
     out = np.empty((rows, k), np.int64)
     parts = max(1, min(threads, rows // MIN_ROWS_PER_THREAD))
@@ -172,7 +172,8 @@ def topk_indices(scores: Tensor, k: int) -> Tensor:
     largest first: ``scores.topk(k).indices`` up to the order of tied scores."""
     if not 1 <= k <= scores.shape[-1]:
         raise ValueError(f"k = {k} neighbours asked of {scores.shape[-1]} points: k must be between 1 and the number of points")
-    flat = scores.detach().reshape(-1, scores.shape[-1]).to(torch.float32).contiguous()
+    dtype = torch.float64 if scores.dtype == torch.float64 else torch.float32  # float64 stays exact (bench/performance.py)
+    flat = scores.detach().reshape(-1, scores.shape[-1]).to(dtype).contiguous()
     picked = select(flat.numpy(), k, torch.get_num_threads())
     return torch.from_numpy(picked).view(*scores.shape[:-1], k)
 

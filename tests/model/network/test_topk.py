@@ -17,6 +17,12 @@ def test_equals_torch_topk_on_distinct_scores(points):
     assert torch.equal(topk_indices(s, k), s.topk(k, dim=-1).indices)
 
 
+def test_float64_scores_are_ranked_in_float64():
+    s = _scores((1, 128, 128), seed=4).double()
+    s[0, :, 7] = s[0, :, 3] + 1e-12  # equal in float32, not in float64
+    assert torch.equal(topk_indices(s, 10), s.topk(10, dim=-1).indices)
+
+
 def test_ties_give_the_same_values_largest_first():
     g = torch.Generator().manual_seed(1)
     repeated = torch.randint(0, 40, (2048,), generator=g)
