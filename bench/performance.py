@@ -617,6 +617,14 @@ def main(argv: list[str] | None = None) -> int:
             f"**{float(np.median(same['gains'])):.2f}x**; target 1.5x or more), {default[16]['throughput']:.2f} at 16; "
             f"answers identical under load: {same['identical']['identical']}/{same['identical']['answers']}."
         )
+        mesh, two, one = s2048["mesh"], fwd["forward_ms"], fwd["forward_one_thread_ms"]
+        checks.append(
+            f"- What a second request in flight can add: a lone request runs its mesh stage ({mesh:.0f} ms) on one core and "
+            f"its forward on both ({two:.0f} ms); two in flight each run the mesh and a one-thread forward ({one:.0f} ms) "
+            f"side by side, so the cores finish two requests per {mesh + one:.0f} ms against one per {mesh + two:.0f} ms: "
+            f"at most **{(mesh + two) / ((mesh + one) / 2):.2f}x**, whatever the server does, because the lone forward "
+            f"already gains {one / two:.2f}x from the second core."
+        )
         checks.append(
             f"- End to end at concurrency 1: p50 {p50:.0f} ms = {p50 / budget:.2f}x the mesh + forward time of the same run "
             f"({s2048['mesh']:.0f} + {s2048['model']:.0f} = {budget:.0f} ms; target at most 1.25x)."

@@ -2,13 +2,16 @@
 
 Mesh neighbourhoods cost milliseconds per shape on the CPU, more than a training step
 can spare, and rigid augmentation does not change them, so they are computed once per
-(shape, point subset) and cached under ``data/cache/``, keyed by the split's fingerprint. Training
-and the analyses in ``bench/`` read them from here.
+(shape, point subset) and cached under ``data/cache/``, keyed by the split's fingerprint and by the
+code that makes a cached cloud (``code_fingerprint``), so a changed protocol or graph cannot be
+read back from a file the old code wrote. Training and the analyses in ``bench/`` read them from here.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
+from functools import cache
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -24,9 +27,24 @@ def _one(args: tuple[np.ndarray, int, str, str]) -> np.ndarray:
     return neighbourhood(points, k, method, graph=graph).indices.astype(np.int16)
 
 
+# the modules whose code decides a cached cloud's points, labels or neighbours
+CACHED_CODE = ("data/dataset.py", "data/augment.py", "data/protocols.py", "geometry/neighbourhood.py", "geometry/surface_graph.py")
+
+
+@cache
+def code_fingerprint() -> str:
+    """Eight hex digits of the sha256 of ``CACHED_CODE``: any edit there names new cache files."""
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for name in CACHED_CODE:
+        digest.update((root / name).read_bytes())
+    return digest.hexdigest()[:8]
+
+
 def _tag(method: str, graph: str) -> str:
-    """The neighbourhood's part of a cache file name (the 3-D Delaunay graph's files keep theirs)."""
-    return method if method != "mesh" or graph == "delaunay" else f"{method}-{graph}"
+    """The neighbourhood's and the code's part of a cache file name."""
+    graph_tag = method if method != "mesh" or graph == "delaunay" else f"{method}-{graph}"
+    return f"{graph_tag}_c{code_fingerprint()}"
 
 
 def compute_neighbourhoods(
