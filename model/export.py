@@ -22,7 +22,7 @@ from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
-from model.weights import card_path, sha256_of
+from model.weights import card_path, load_torchscript, sha256_of
 
 MODEL_NAME = "graspseg-enhanced-dgcnn"
 EXPORT_TOLERANCE = 1e-5
@@ -155,9 +155,35 @@ def _compact(stage: dict) -> dict:
     return out
 
 
+# what export() measures or writes itself, and the metrics, which must be measured again
+_MEASURED = {"name", "version", "file", "classes", "points", "k", "inputs", "outputs", "torch_version", "exported_at"}
+_MEASURED |= {"export_check", "pt2_file", "pt2_sha256", "sha256", "metrics"}
+
+
+def rescript(weights: Path, out: Path, version: str) -> dict:
+    """Exported weights exported again with the current network code: the same parameters, every
+    recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
+    what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
+    For a change to how the network computes, not to what it learnt."""
+    network, old = load_torchscript(weights)
+    model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
+    model.load_state_dict(network.state_dict())
+    fields = {key: value for key, value in old.items() if key not in _MEASURED}
+    fields["rescripted_from"] = {"version": old["version"], "sha256": old["sha256"]}
+    card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
+    print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
+    print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
+    return card
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Export a training checkpoint to weights/ with its card.")
-    parser.add_argument("checkpoint", type=Path)
+    parser.add_argument(
+        "checkpoint",
+        type=Path,
+        help="a run's checkpoint (runs/NAME/best.pt), or exported weights with their card, to export them again with "
+        "the current network code (same parameters and card, metrics dropped)",
+    )
     parser.add_argument("--out", type=Path, default=Path("weights/graspseg_dgcnn.pt"))
     parser.add_argument("--version", default="1.0.0")
     parser.add_argument("--name", default=MODEL_NAME, help="model name in the card (baselines: e.g. graspseg-pointnet)")
@@ -180,6 +206,9 @@ def main(argv: list[str] | None = None) -> None:
         smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
     except ValueError as exc:
         parser.error(f"--smoothing {args.smoothing!r}: {exc}; give K,BLEND,ROUNDS such as 20,0.7,1, or none")
+    if card_path(args.checkpoint).exists():
+        rescript(args.checkpoint, args.out, args.version)
+        return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
     model = build_network(config)

@@ -74,3 +74,16 @@ def test_a_card_that_is_not_json_is_refused_with_its_path(tmp_path):
     weights.with_suffix(".json").write_text("{not json")
     with pytest.raises(WeightsError, match="w.json is not valid JSON"):
         load_torchscript(weights)
+
+
+def test_exported_weights_are_exported_again_with_their_card_and_without_metrics(random_weights, tmp_path, capsys):
+    old_scripted, old = load_torchscript(random_weights)
+    out = tmp_path / "again.pt"
+    main([str(random_weights), "--out", str(out), "--version", "9.9.9"])
+    assert "current network code" in capsys.readouterr().out
+    scripted, card = load_torchscript(out)
+    assert card["version"] == "9.9.9" and card["rescripted_from"] == {"version": old["version"], "sha256": old["sha256"]}
+    assert card["neighbourhood"] == old["neighbourhood"] and "metrics" not in card
+    inputs = example_inputs(2048, 20, seed=6)
+    with torch.inference_mode():
+        assert torch.equal(scripted(*inputs), old_scripted(*inputs))  # the same parameters, the same code here
