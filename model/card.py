@@ -2,7 +2,7 @@
 
 The card is written by ``graspseg-export`` beside the TorchScript file. The service and the
 evaluation both build their ``Segmenter`` from this object, so every setting the card records
-(neighbourhood, pose prior and its weight, smoothing) is the one used, and a card that lacks one
+(neighbourhood, pose prior and its weight, logit shift, smoothing) is the one used, and a card that lacks one
 or spells it wrong is refused at start-up, not at the first request.
 """
 
@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from model.threshold import LogitShift
 
 
 class CardError(ValueError):
@@ -45,10 +47,25 @@ class SmoothingCard(BaseModel):
     rounds: int = Field(ge=1)
 
 
+class LogitShiftCard(BaseModel):
+    """Class name -> offset added to the graspable logit before the smoothing (model.threshold)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    offsets: dict[str, float]
+
+    @field_validator("offsets")
+    @classmethod
+    def _known_classes(cls, value: dict[str, float]) -> dict[str, float]:
+        LogitShift(value)  # raises, naming the unknown classes
+        return value
+
+
 class PostprocessCard(BaseModel):
     model_config = ConfigDict(extra="allow")
 
     smoothing: SmoothingCard | None = None
+    logit_shift: LogitShiftCard | None = None
 
 
 class ModelCard(BaseModel):

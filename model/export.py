@@ -22,6 +22,7 @@ from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
+from model.threshold import LogitShift
 from model.weights import card_path, load_torchscript, sha256_of
 
 MODEL_NAME = "graspseg-enhanced-dgcnn"
@@ -155,21 +156,28 @@ def _compact(stage: dict) -> dict:
     return out
 
 
+def _shift_card(shift: LogitShift) -> dict:
+    return {"offsets": shift.as_card(), "source": "model.threshold; chosen on validation by bench/postprocess.py"}
+
+
 # what export() measures or writes itself, and the metrics, which must be measured again
 _MEASURED = {"name", "version", "file", "classes", "points", "k", "inputs", "outputs", "torch_version", "exported_at"}
 _MEASURED |= {"export_check", "pt2_file", "pt2_sha256", "sha256", "metrics"}
 
 
-def rescript(weights: Path, out: Path, version: str) -> dict:
+def rescript(weights: Path, out: Path, version: str, shift: LogitShift | None = None) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
-    For a change to how the network computes, not to what it learnt."""
+    For a change to how the network computes, or to the card's logit shift (``shift``), not to
+    what it learnt."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
     fields = {key: value for key, value in old.items() if key not in _MEASURED}
     fields["rescripted_from"] = {"version": old["version"], "sha256": old["sha256"]}
+    if shift is not None:
+        fields["postprocess"] = {**fields.get("postprocess", {}), "logit_shift": _shift_card(shift)}
     card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
     print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
     print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
@@ -201,13 +209,24 @@ def main(argv: list[str] | None = None) -> None:
         help="the smoothing along the mesh served after the network, K,BLEND,ROUNDS (default: %(default)s, "
         "chosen on validation by bench/postprocess.py), or 'none' to serve the network alone",
     )
+    parser.add_argument(
+        "--logit-shift",
+        default=None,
+        help="per-class offsets added to the graspable logit before the smoothing, NAME=OFFSET,... such as mug=1,bottle=0.5 "
+        "(chosen on validation by bench/postprocess.py); 'none' for no shift; default: none for a checkpoint, the card's "
+        "for exported weights",
+    )
     args = parser.parse_args(argv)
     try:
         smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
     except ValueError as exc:
         parser.error(f"--smoothing {args.smoothing!r}: {exc}; give K,BLEND,ROUNDS such as 20,0.7,1, or none")
+    try:
+        shift = None if args.logit_shift in (None, "none") else LogitShift.parse(args.logit_shift)
+    except ValueError as exc:
+        parser.error(f"--logit-shift {args.logit_shift!r}: {exc}; give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version)
+        rescript(args.checkpoint, args.out, args.version, LogitShift() if args.logit_shift == "none" else shift)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -236,6 +255,8 @@ def main(argv: list[str] | None = None) -> None:
     }
     if smoothing is not None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}
+    if shift is not None:
+        fields.setdefault("postprocess", {})["logit_shift"] = _shift_card(shift)
     if "averaged_epochs" in state:
         # graspseg-average: the weights are the mean of these epochs, best_val_gmiou the mean's own score.
         fields["training"]["averaged_epochs"] = state["averaged_epochs"]

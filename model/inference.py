@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from model.card import ModelCard
+from model.classes import CLASSES
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
@@ -25,6 +26,7 @@ from model.geometry.resample import nearest_sampled, resample_indices
 from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import apply_views, served_views
 from model.network.dgcnn import class_part_scores
+from model.threshold import LogitShift
 from model.weights import load_torchscript
 
 Network = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
@@ -46,6 +48,8 @@ class Segmentation:
     views: int = 1
     # the smoothing along the mesh applied after the network (model.geometry.smoothing), if any
     smoothing: MeshSmoothing | None = None
+    # the class's offset added to the graspable logit before the smoothing (model.threshold)
+    logit_shift: float = 0.0
 
 
 def graspable_probability(network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
@@ -79,6 +83,7 @@ class Segmenter:
         recorded = card.as_dict()  # the rules read their own sections, as the card checked them
         self.up_prior = UpPrior.from_card(recorded)
         self.smoothing = MeshSmoothing.from_card(recorded)
+        self.shift = LogitShift.from_card(recorded)
 
     @classmethod
     def from_file(cls, weights: Path, forward: Callable[[Network], Network] | None = None) -> Segmenter:
@@ -92,7 +97,8 @@ class Segmenter:
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
         one batch, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), one forward pass each. The
-        card's smoothing rule, if any, comes last, after the pose is chosen and the views averaged."""
+        card's logit shift and smoothing rule, if any, come last, after the pose is chosen and the
+        views averaged."""
         if orientation not in ORIENTATIONS:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         maps = served_views(views)
@@ -118,6 +124,8 @@ class Segmenter:
             if views > 1:
                 extra = graspable_probability(self.forward, apply_views(frames[chosen], maps[1:]), cls, nbr)
                 prob_sampled = np.vstack([prob_sampled[None], extra]).mean(axis=0)
+        if self.shift is not None:
+            prob_sampled = self.shift.apply(prob_sampled, class_id)
         if self.smoothing is not None:
             prob_sampled = self.smoothing.apply(prob_sampled, nb.indices)
         t3 = time.perf_counter()
@@ -143,4 +151,5 @@ class Segmenter:
             up=tuple(float(v) for v in ups[chosen]),
             views=views,
             smoothing=self.smoothing,
+            logit_shift=self.shift.offsets.get(CLASSES[class_id].name, 0.0) if self.shift else 0.0,
         )

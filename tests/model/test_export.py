@@ -87,3 +87,15 @@ def test_exported_weights_are_exported_again_with_their_card_and_without_metrics
     inputs = example_inputs(2048, 20, seed=6)
     with torch.inference_mode():
         assert torch.equal(scripted(*inputs), old_scripted(*inputs))  # the same parameters, the same code here
+
+
+def test_a_logit_shift_is_recorded_in_the_card_and_none_removes_it(random_weights, tmp_path, capsys):
+    shifted, cleared = tmp_path / "shifted.pt", tmp_path / "cleared.pt"
+    main([str(random_weights), "--out", str(shifted), "--version", "9.9.9", "--logit-shift", "mug=1,0=0.5"])
+    card = json.loads(shifted.with_suffix(".json").read_text())
+    assert card["postprocess"]["logit_shift"]["offsets"] == {"mug": 1.0, "bottle": 0.5}
+    main([str(shifted), "--out", str(cleared), "--version", "9.9.10", "--logit-shift", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["logit_shift"]["offsets"] == {}
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--logit-shift", "cup=1"])
+    assert "NAME=OFFSET pairs" in capsys.readouterr().err

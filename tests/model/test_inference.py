@@ -148,6 +148,24 @@ def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
     assert object_iou(smoothed.labels, truth).mean > 0.85
 
 
+def test_the_cards_logit_shift_comes_before_the_smoothing_and_only_for_its_class(shipped, mug):
+    from model.threshold import LogitShift
+
+    points, _ = mug
+    card = shipped.card.model_copy(update={"postprocess": None})
+    raw = Segmenter(shipped.network, card).segment(points, 4)
+    shift = LogitShift({"mug": 1.0})
+    shifted_card = ModelCard.parse({**card.as_dict(), "postprocess": {"logit_shift": {"offsets": shift.as_card()}}})
+    served = Segmenter(shipped.network, shifted_card)
+    mug_answer = served.segment(points, 4)
+    assert mug_answer.logit_shift == 1.0
+    np.testing.assert_allclose(mug_answer.probability, shift.apply(raw.probability, 4), atol=1e-5)
+    assert mug_answer.labels.sum() >= raw.labels.sum()
+    other = served.segment(points, 0)  # the same cloud sent as a bottle: no bottle offset, no change
+    assert other.logit_shift == 0.0
+    np.testing.assert_allclose(other.probability, Segmenter(shipped.network, card).segment(points, 0).probability, atol=1e-6)
+
+
 def test_the_service_finds_the_pose_with_the_share_rule(shipped):
     """orientation=any passes over candidates whose graspable share is outside the class's training
     range (docs/pose.md): the rule validation chose, which also mended real knives."""
