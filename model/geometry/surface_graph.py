@@ -21,15 +21,12 @@ distance (a test holds it to that definition, computed with scipy).
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+from numba import njit
 
-# A read-only install (the container's root file system) cannot keep numba's cache next to the
-# code; the image points NUMBA_CACHE_DIR at a writable place, and without one we compile in memory.
-_CACHE = os.access(os.path.dirname(__file__), os.W_OK) or bool(os.environ.get("NUMBA_CACHE_DIR"))
+from model.compiled import disk_cache
 
-from numba import njit  # noqa: E402
+_CACHE = disk_cache(__file__)
 
 
 @njit(cache=_CACHE, nogil=True)

@@ -24,12 +24,12 @@ from functools import cache
 
 import numpy as np
 import torch
+from numba import njit
 from torch import Tensor
 
-# A read-only install cannot keep numba's cache next to the code (model/geometry/surface_graph.py).
-_CACHE = os.access(os.path.dirname(__file__), os.W_OK) or bool(os.environ.get("NUMBA_CACHE_DIR"))
+from model.compiled import disk_cache
 
-from numba import njit  # noqa: E402
+_CACHE = disk_cache(__file__)
 
 BLOCK = 16  # scores per block of the first pass
 SMALL = 64  # up to this many candidates, place each by its rank (no selection step)
