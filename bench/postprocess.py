@@ -29,13 +29,12 @@ import torch
 from scipy.special import expit, logit
 
 from model.classes import CLASSES
-from model.data.cache import cached_resampled
 from model.data.dataset import load_split
 from model.evaluation.evaluate import EVAL_SETS, scores_table
 from model.evaluation.predict import predict_graspable, score, split_probabilities
 from model.geometry.smoothing import MeshSmoothing
 from model.threshold import LogitShift
-from model.training.train import VAL_SEED
+from model.training.train import Validation
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 # (k neighbours, blend a, rounds)
@@ -85,11 +84,10 @@ def main(argv: list[str] | None = None) -> None:
         split = load_split(args.data / f"{name}.npz")
         scored = split_probabilities(network, k, method, split, name, cache_dir, graph=graph)
         sets[name] = (scored.probs, scored.labels, scored.neighbours, split.class_ids)
-    val = load_split(args.data / "val.npz")
-    for kind in VAL_KINDS:
-        clouds = cached_resampled(val, "val", [kind], k, method, cache_dir, seed=VAL_SEED, graph=graph)
-        points, labels, neighbours = clouds.points[:, 0], clouds.labels[:, 0], clouds.neighbours[:, 0]
-        sets[f"val_{kind}"] = (predict_graspable(network, points, val.class_ids, neighbours), labels, neighbours, val.class_ids)
+    # the validation objects as clients send them, the very clouds a training run is scored on
+    validation = Validation.load({"k": k, "neighbourhood": method, "graph": graph, "val_kinds": list(VAL_KINDS)}, args.data)
+    for v in validation.sets[1:]:
+        sets[f"val_{v.name}"] = (predict_graspable(network, v.points, v.class_ids, v.neighbours), v.labels, v.neighbours, v.class_ids)
 
     def scores(name: str, rule):
         """A rule's probabilities scored by the evaluation's one threshold (``score``)."""
