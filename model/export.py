@@ -221,12 +221,12 @@ def main(argv: list[str] | None = None) -> None:
         smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
     except ValueError as exc:
         parser.error(f"--smoothing {args.smoothing!r}: {exc}; give K,BLEND,ROUNDS such as 20,0.7,1, or none")
-    try:
-        shift = None if args.logit_shift in (None, "none") else LogitShift.parse(args.logit_shift)
+    try:  # None: not given; an empty shift: "none"
+        shift = None if args.logit_shift is None else LogitShift.parse("" if args.logit_shift == "none" else args.logit_shift)
     except ValueError as exc:
         parser.error(f"--logit-shift {args.logit_shift!r}: {exc}; give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, LogitShift() if args.logit_shift == "none" else shift)
+        rescript(args.checkpoint, args.out, args.version, shift)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -255,7 +255,7 @@ def main(argv: list[str] | None = None) -> None:
     }
     if smoothing is not None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}
-    if shift is not None:
+    if shift is not None and shift.offsets:
         fields.setdefault("postprocess", {})["logit_shift"] = _shift_card(shift)
     if "averaged_epochs" in state:
         # graspseg-average: the weights are the mean of these epochs, best_val_gmiou the mean's own score.

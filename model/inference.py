@@ -18,7 +18,6 @@ import numpy as np
 import torch
 
 from model.card import ModelCard
-from model.classes import CLASSES
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
@@ -151,5 +150,5 @@ class Segmenter:
             up=tuple(float(v) for v in ups[chosen]),
             views=views,
             smoothing=self.smoothing,
-            logit_shift=self.shift.offsets.get(CLASSES[class_id].name, 0.0) if self.shift else 0.0,
+            logit_shift=self.shift.offset(class_id) if self.shift else 0.0,
         )

@@ -32,9 +32,12 @@ class LogitShift:
         if unknown:
             raise ValueError(f"logit shift for unknown classes {unknown}: use {sorted(names)}")
 
+    def offset(self, class_id: int) -> float:
+        return self.offsets.get(CLASSES[class_id].name, 0.0)
+
     def apply(self, probabilities: np.ndarray, class_id: int) -> np.ndarray:
         """Graspable probabilities of one class's cloud(s), shifted; in the input's float type."""
-        offset = self.offsets.get(CLASSES[class_id].name, 0.0)
+        offset = self.offset(class_id)
         if offset == 0.0:
             return probabilities
         probs = np.clip(np.asarray(probabilities, dtype=np.float64), 1e-12, 1 - 1e-12)
