@@ -50,7 +50,7 @@ from model.inference import Segmenter  # noqa: E402
 from model.io.pointcloud import write_ply  # noqa: E402
 from model.network.build import build_network  # noqa: E402
 from model.network.dgcnn import class_part_scores  # noqa: E402
-from model.network.edgeconv import knn, reference_knn  # noqa: E402
+from model.network.edgeconv import knn, knn_scores, reference_knn  # noqa: E402
 from model.network.layers import run_reference  # noqa: E402
 from model.network.reference import reference_forward  # noqa: E402
 from model.pipeline import segment_upload  # noqa: E402
@@ -103,9 +103,7 @@ def network_inputs(cloud: np.ndarray, class_id: int, k: int, method: str) -> tup
 
 def torch_topk_knn(x: torch.Tensor, k: int) -> torch.Tensor:
     """The network's k-NN with ``torch.topk`` for the selection, as 1.4.0 and earlier served it."""
-    sq = (x * x).sum(dim=1, keepdim=True)
-    rows = torch.cat([2.0 * x, -torch.ones_like(sq)], dim=1).transpose(1, 2)
-    return torch.bmm(rows, torch.cat([x, sq], dim=1)).topk(k, dim=-1).indices
+    return knn_scores(x).topk(k, dim=-1).indices
 
 
 @contextlib.contextmanager

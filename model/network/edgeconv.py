@@ -29,8 +29,8 @@ from model.network import topk as _topk  # noqa: F401  (registers torch.ops.gras
 from model.network.layers import PointwiseBlock, fold_batch_norm, run_reference
 
 
-def knn(x: Tensor, k: int) -> Tensor:
-    """(B, C, N) features -> (B, N, k) indices of the k nearest, nearest (self) first.
+def knn_scores(x: Tensor) -> Tensor:
+    """(B, C, N) features -> (B, N, N) scores whose row-wise order is nearest first.
 
     Ranks j by 2 x_i.x_j - |x_j|^2 (the -|x_i|^2 term is the same along a row), computed as one
     matrix product of augmented features [2 x_i, -1] . [x_j, |x_j|^2], so the (N, N) score
@@ -39,7 +39,12 @@ def knn(x: Tensor, k: int) -> Tensor:
     sq = (x * x).sum(dim=1, keepdim=True)  # (B, 1, N)
     rows = torch.cat([2.0 * x, -torch.ones_like(sq)], dim=1).transpose(1, 2)  # (B, N, C + 1)
     cols = torch.cat([x, sq], dim=1)  # (B, C + 1, N)
-    return torch.ops.graspseg.topk_indices(torch.bmm(rows, cols), k)
+    return torch.bmm(rows, cols)
+
+
+def knn(x: Tensor, k: int) -> Tensor:
+    """(B, C, N) features -> (B, N, k) indices of the k nearest, nearest (self) first."""
+    return torch.ops.graspseg.topk_indices(knn_scores(x), k)
 
 
 def gather(x: Tensor, idx: Tensor) -> Tensor:
