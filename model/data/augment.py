@@ -64,6 +64,21 @@ def mirror(points: np.ndarray, rng: np.random.Generator, p: float = 0.5) -> np.n
     return (np.asarray(points) * np.array([1.0, -1.0, 1.0])).astype(np.float32)
 
 
+def frame_yaw(points: np.ndarray, rng: np.random.Generator, max_deg: float) -> np.ndarray:
+    """Turn a cloud already in the network frame by a yaw drawn uniformly from +-``max_deg``.
+
+    The service turns every cloud to a canonical yaw (principal axis along x) before the network
+    sees it, and training did the same, so the network only ever saw that exact frame. On clouds
+    whose principal axis lands differently (a real knife's voxel map, a noisy single view) the
+    frame is off by some degrees, and the network turned out brittle to it (``bench/tta.py`` scores
+    each view alone: the +-15 degree yaws against the frame itself). A yaw keeps every distance,
+    so the cached neighbourhoods stay valid.
+    """
+    angle = np.deg2rad(rng.uniform(-max_deg, max_deg))
+    c, s = np.cos(angle), np.sin(angle)
+    return (np.asarray(points) @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T).astype(np.float32)
+
+
 def augment(points: np.ndarray, rng: np.random.Generator, config: dict) -> np.ndarray:
     """The training augmentation named by a config block (see ``configs/``)."""
     out = points

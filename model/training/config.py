@@ -128,6 +128,7 @@ AUGMENTATION: dict[str, tuple[bool, Check]] = {
     "mirror": (False, _of_type(bool, "true or false")),
     "rotation": (False, _one_of(*ROTATIONS)),
     "tilt_deg": (False, _number(0.0)),
+    "frame_yaw_deg": (False, _number(0.0)),
     "scale_translate": (False, _of_type(bool, "true or false")),
     "scale_range": (False, _range(0.0, above=True)),
     "shift": (False, _number(0.0)),

@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from model.classes import resolve_class
-from model.data.augment import augment
+from model.data.augment import augment, frame_yaw
 from model.data.cache import CachedClouds, CachedSubsets
 from model.data.dataset import Split
 from model.geometry.normalize import to_network_frame
@@ -61,7 +61,10 @@ def batches(
                 p, n, y = resampled.points[s, r], resampled.neighbours[s, r], resampled.labels[s, r]
             if augmentation:
                 p = augment(p, rng, augmentation)
-            pts.append(to_network_frame(p))
+            framed = to_network_frame(p)
+            if augmentation and augmentation.get("frame_yaw_deg", 0.0) > 0:
+                framed = frame_yaw(framed, rng, augmentation["frame_yaw_deg"])
+            pts.append(framed)
             nbr.append(n.astype(np.int64))
             lab.append(y)
         yield (

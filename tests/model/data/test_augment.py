@@ -69,3 +69,18 @@ def test_jitter_range_draws_a_sigma_per_visit(rng):
 def test_jitter_range_refuses_a_backwards_range(rng):
     with pytest.raises(ValueError, match="low <= high"):
         augment.jitter_sigma([0.01, 0.0], rng)
+
+
+def test_frame_yaw_turns_about_up_within_the_range(rng):
+    from scipy.spatial.distance import pdist
+
+    pts = sample_shape(3, 0).points[:200].astype(np.float32)
+    angles = []
+    for _ in range(300):
+        out = augment.frame_yaw(pts, rng, 20.0)
+        assert np.allclose(pdist(out), pdist(pts), atol=1e-5)
+        assert np.allclose(out[:, 2], pts[:, 2], atol=1e-6)
+        # the angle that takes the first point's horizontal position to its new one
+        a, b = pts[0, :2], out[0, :2]
+        angles.append(np.degrees(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b)))
+    assert -20.0 <= min(angles) < -17.0 and 17.0 < max(angles) <= 20.0

@@ -57,6 +57,24 @@ def test_a_few_steps_lower_the_loss(tmp_path):
     assert np.mean(losses[-3:]) < 0.7 * np.mean(losses[:3])
 
 
+def test_frame_yaw_is_drawn_only_when_the_config_asks(tmp_path):
+    build_dataset(tmp_path, seed=0, per_class=7, variants=False)
+    split = load_split(tmp_path / "train.npz")
+    cache = cached_subsets(split, "train", 64, 1, 20, "mesh", tmp_path / "cache")
+    plain = {"rotation": "up", "jitter": 0.0}
+
+    def first(augmentation):
+        return next(batches(split, cache, 4, np.random.default_rng(5), augmentation, shuffle=False))[0]
+
+    assert torch.equal(first(plain), first({**plain, "frame_yaw_deg": 0.0}))
+    turned = first({**plain, "frame_yaw_deg": 30.0})
+    assert not torch.allclose(turned, first(plain))
+    # the first cloud's augmentation drew the same numbers; the yaw after its frame keeps its
+    # heights and its distances from the up axis
+    assert torch.allclose(turned[0, 2], first(plain)[0, 2], atol=1e-6)
+    assert torch.allclose(turned[0, :2].norm(dim=0), first(plain)[0, :2].norm(dim=0), atol=1e-5)
+
+
 def test_training_command_writes_checkpoints_log_and_resumes(tmp_path, capsys):
     build_dataset(tmp_path / "data", seed=0, per_class=7, variants=False)
     cfg_path = tmp_path / "tiny.toml"
