@@ -1,12 +1,18 @@
-"""Would test-time augmentation pay for itself? Views of each cloud scored alone and averaged.
+"""Would test-time views pay for themselves? Each view scored alone, and the averages served.
 
-    python bench/tta.py [--weights weights/graspseg_dgcnn.pt] [--data data] [--split val]
+    python bench/tta.py [--weights weights/graspseg_dgcnn.pt] [--data data] [--out docs/tta.md]
 
 Each view is a map applied after the canonical frame the network sees (identity, a mirror
 across the frame's main axis, yaw of +-15 deg, a mirror along it, a half turn): mirrors and
 rigid maps keep the mesh neighbourhoods, so a view costs one forward pass and no mesh. The
-service averages the first n of ``SERVED`` when a request asks for ``views=n``: this command
-measured which views those should be and what each buys, at how many forwards per request.
+service averages the first n of ``SERVED`` when a request asks for ``views=n``.
+
+Measured on the validation objects as training scores them (the clean split, single views and
+voxel maps, ``model.training.train.Validation``), each view's probabilities then the card's logit
+shift and smoothing, as served; and, when ``../shared/realdata`` is there, on its real objects
+sent by the client protocols through the served path. A view alone that scores far below the
+identity says the network depends on the exact canonical frame (what ``frame_yaw_deg`` in
+training is for). Choose by validation and the real objects, never by the test splits.
 """
 
 from __future__ import annotations
@@ -18,51 +24,121 @@ import numpy as np
 import torch
 from latency import segment_latency
 
-from model.card import ModelCard, NeighbourhoodCard
+from model.card import ModelCard
+from model.classes import CLASSES
 from model.data.dataset import load_split
-from model.evaluation.predict import score, split_probabilities
+from model.data.realdata import DEFAULT_ROOT
+from model.evaluation.predict import network_probabilities, score
+from model.evaluation.protocols import real_objects, score_protocol
+from model.geometry.normalize import to_network_frame
 from model.geometry.views import MAX_VIEWS, SERVED, VIEWS
 from model.inference import Segmenter
 from model.metrics import SegmentationScores
+from model.training.train import Validation
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
-# averages of views, each a tuple of VIEWS' names; a row's forwards are its number of views.
-# SERVED[:n] is what a request's views=n gets.
-ENSEMBLES = (*(SERVED[:n] for n in range(2, len(SERVED) + 1)), ("identity", "yaw +15", "yaw -15"))
+REAL_PROTOCOLS = ("tabletop", "single_view", "voxel")
+REAL_VIEWS = (1, 2, 3, MAX_VIEWS)
 
 
-def row(name: str, forwards: int, scores: SegmentationScores) -> str:
-    return f"| {name} | {forwards} | {scores.gmiou:.2f} | " + " | ".join(f"{v:.2f}" for v in scores.per_class.values()) + " |"
+def served_postprocess(segmenter: Segmenter, probs: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+    """(S, N) network probabilities after the card's logit shift and smoothing, as served."""
+    out = probs
+    if segmenter.shift is not None:
+        out = np.stack([segmenter.shift.apply(p, int(c)) for p, c in zip(out, class_ids)])
+    if segmenter.smoothing is not None:
+        out = segmenter.smoothing.apply(out, neighbours)
+    return out
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
     parser.add_argument("--data", type=Path, default=Path("data"))
-    parser.add_argument("--split", default="val", help="a split file under --data (choose by validation, not test)")
+    parser.add_argument("--real", type=Path, default=DEFAULT_ROOT, help="the real objects, read in place when present")
+    parser.add_argument("--out", type=Path, default=Path("docs/tta.md"))
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
     network, card = load_torchscript(args.weights)
-    split = load_split(args.data / f"{args.split}.npz")
-    k, method, points = int(card["k"]), card["neighbourhood"]["method"], int(card["points"])
-    probs, labels = {}, None
-    for name, view in VIEWS.items():
-        graph = NeighbourhoodCard.model_validate(card["neighbourhood"]).graph
-        scored = split_probabilities(network, k, method, split, args.split, args.data / "cache", points, view=view, graph=graph)
-        labels, probs[name] = scored.labels, scored.probs
-    print(f"weights {args.weights} sha256 {card['sha256'][:16]}…, split {args.split}, {len(split)} shapes")
-    first = score(probs["identity"], labels, split.class_ids)
-    print("| views | forwards | gmIoU | " + " | ".join(first.per_class) + " |")
-    print("|---|---|---|" + "---|" * len(first.per_class))
-    for name in VIEWS:
-        print(row(name, 1, score(probs[name], labels, split.class_ids)))
-    for names in ENSEMBLES:
-        mean = np.mean([probs[n] for n in names], axis=0)
-        print(row(" + ".join(names), len(names), score(mean, labels, split.class_ids)))
-    latency = segment_latency(Segmenter(network, ModelCard.parse(card)), split, {n: {"views": n} for n in range(1, MAX_VIEWS + 1)})
-    print("\n| views (a request's `views`) | ms per request, median of 20, without HTTP |\n|---|---|")
-    for n, ms in latency.items():
-        print(f"| {n} | {ms:.0f} |")
+    segmenter = Segmenter(network, ModelCard.parse(card))
+    hood = card["neighbourhood"]
+    graph = hood.get("graph", "delaunay")
+    config = {"k": int(card["k"]), "neighbourhood": hood["method"], "graph": graph, "val_kinds": ["single_view", "voxel"]}
+    validation = Validation.load(config, args.data)
+    sets = {}  # set name -> (view name -> the network's probabilities), labels, class ids, neighbours
+    for v in validation.sets:
+        framed = np.stack([to_network_frame(p) for p in v.points])
+        by_view = {
+            name: network_probabilities(network, (framed @ view.T).astype(np.float32), v.class_ids, v.neighbours)
+            for name, view in VIEWS.items()
+        }
+        sets[v.name] = (by_view, v.labels, v.class_ids, v.neighbours)
+
+    def scored(names: tuple[str, ...]) -> dict[str, SegmentationScores]:
+        out = {}
+        for set_name, (by_view, labels, class_ids, neighbours) in sets.items():
+            mean = np.mean([by_view[n] for n in names], axis=0)
+            out[set_name] = score(served_postprocess(segmenter, mean, class_ids, neighbours), labels, class_ids)
+        return out
+
+    classes = [c.name for c in CLASSES]
+    header = "| views | forwards | validation mean | " + " | ".join(sets) + " | " + " | ".join(classes) + " |"
+    rule = "|---" * (3 + len(sets) + len(classes)) + "|"
+
+    def row(label: str, names: tuple[str, ...]) -> str:
+        s = scored(names)
+        per_class = [np.mean([s[n].per_class[c] for n in s]) for c in classes]
+        return (
+            f"| {label} | {len(names)} | {np.mean([x.gmiou for x in s.values()]):.2f} | "
+            + " | ".join(f"{x.gmiou:.2f}" for x in s.values())
+            + " | "
+            + " | ".join(f"{x:.2f}" for x in per_class)
+            + " |"
+        )
+
+    lines = [
+        "# Test-time views",
+        "",
+        f"Generated by `python bench/tta.py` for weights `{card['sha256'][:16]}…` ({card['version']}). gmIoU in percent, "
+        "pose given; every row is served as the card serves it (the views' probabilities averaged, then the logit shift "
+        "and the smoothing). Validation sets: " + ", ".join(f"`{n}`" for n in sets) + "; the class columns are the "
+        "mean over them.",
+        "",
+        "## Each view alone",
+        "",
+        header,
+        rule,
+        *[row(name, (name,)) for name in VIEWS],
+        "",
+        "## A request's `views=n`: the first n of the served order averaged",
+        "",
+        header,
+        rule,
+        *[row(f"`views={n}`", SERVED[:n]) for n in range(1, MAX_VIEWS + 1)],
+    ]
+    real = real_objects(args.real)
+    if real:
+        names = sorted({CLASSES[o.class_id].name for o in real}, key=lambda n: [c.name for c in CLASSES].index(n))
+        lines += ["", f"## The real objects of `{args.real.name}/`, sent by the client protocols, served", ""]
+        lines += ["| protocol | views | " + " | ".join(names) + " | end accuracy (%): " + ", ".join(names) + " |"]
+        lines.append("|---" * (3 + len(names)) + "|")
+        for protocol in REAL_PROTOCOLS:
+            for n in REAL_VIEWS:
+                r = score_protocol(segmenter, real, protocol, progress=False, views=n)
+                lines.append(
+                    f"| {protocol} | {n} | "
+                    + " | ".join(f"{r.scores.per_class[c]:.2f}" for c in names)
+                    + " | "
+                    + ", ".join(f"{r.end_accuracy[c]:.1f}" for c in names)
+                    + " |"
+                )
+    split = load_split(args.data / "val.npz")
+    latency = segment_latency(segmenter, split, {n: {"views": n} for n in range(1, MAX_VIEWS + 1)})
+    lines += ["", "## Time", "", "| `views` | ms per request, median of 20, without HTTP |", "|---|---|"]
+    lines += [f"| {n} | {ms:.0f} |" for n, ms in latency.items()]
+    text = "\n".join(lines) + "\n"
+    args.out.write_text(text)
+    print(text)
 
 
 if __name__ == "__main__":

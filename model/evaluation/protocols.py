@@ -76,16 +76,22 @@ def first_objects(objects: Sequence[LabelledObject], per_class: int) -> list[Lab
 
 
 def score_protocol(
-    segmenter: Segmenter, objects: Sequence[LabelledObject], protocol: str, seed: int = PROTOCOL_SEED, progress: bool = True
+    segmenter: Segmenter,
+    objects: Sequence[LabelledObject],
+    protocol: str,
+    seed: int = PROTOCOL_SEED,
+    progress: bool = True,
+    views: int = 1,
 ) -> ProtocolScores:
-    """Every object sent as ``protocol`` prescribes, segmented by the served path."""
+    """Every object sent as ``protocol`` prescribes, segmented by the served path (with
+    ``views`` test-time views, as a request's ``views`` asks)."""
     ious, ends, class_ids = [], [], []
     index = PROTOCOLS.index(protocol)
     for i, obj in enumerate(tqdm(objects, desc=protocol, unit="object", disable=not progress)):
         rng = np.random.default_rng([seed, index, i])
         base, labels = (obj.dense, obj.dense_labels) if protocol in DENSE_PROTOCOLS else (obj.points, obj.labels)
         cloud = client_cloud(protocol, base, labels, rng)
-        seg = segmenter.segment(cloud.points, obj.class_id, cloud.orientation)
+        seg = segmenter.segment(cloud.points, obj.class_id, cloud.orientation, views=views)
         ious.append(object_iou(seg.labels, cloud.labels).mean)
         ends.append(end_correct(seg.labels, cloud.labels, cloud.points))
         class_ids.append(obj.class_id)
