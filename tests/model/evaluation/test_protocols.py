@@ -1,0 +1,58 @@
+import numpy as np
+import pytest
+
+from model.classes import resolve_class
+from model.data.generate import sample_shape
+from model.evaluation import protocols
+from model.inference import Segmenter
+
+
+def _objects(names: tuple[str, ...]) -> list[protocols.LabelledObject]:
+    out = []
+    for name in names:
+        class_id = resolve_class(name).id
+        shape = sample_shape(class_id, 3)
+        metres = shape.points.astype(np.float64) * 0.1
+        out.append(protocols.LabelledObject(class_id, metres, shape.labels, metres, shape.labels))
+    return out
+
+
+class Recording(Segmenter):
+    """The served segmenter, noting the views each call asked for."""
+
+    asked: list[int]
+
+    def segment(self, points, class_id, orientation="up", views=1):
+        self.asked.append(views)
+        return super().segment(points, class_id, orientation, views)
+
+
+@pytest.fixture(scope="module")
+def segmenter(random_weights) -> Recording:
+    base = Segmenter.from_file(random_weights)
+    recording = Recording(base.network, base.card)
+    recording.asked = []
+    return recording
+
+
+@pytest.mark.parametrize("protocol", ["tabletop", "sparse", "voxel"])
+def test_a_protocol_scores_each_class_sent(segmenter, protocol):
+    objects = _objects(("mug", "knife"))
+    result = protocols.score_protocol(segmenter, objects, protocol, progress=False)
+    assert set(result.scores.per_class) == {"mug", "knife"} == set(result.end_accuracy)
+    assert all(0.0 <= v <= 100.0 for v in result.end_accuracy.values())
+    assert all(0.0 <= v <= 100.0 for v in result.scores.per_class.values())
+
+
+def test_views_reach_the_served_path(segmenter):
+    segmenter.asked.clear()
+    objects = _objects(("mug",))
+    one = protocols.score_protocol(segmenter, objects, "tabletop", progress=False)
+    three = protocols.score_protocol(segmenter, objects, "tabletop", progress=False, views=3)
+    assert segmenter.asked == [1, 3]
+    assert one.scores.per_class.keys() == three.scores.per_class.keys()
+
+
+def test_the_served_path_ignores_units_translation_and_yaw(segmenter):
+    same, total, worst = protocols.frame_invariance(segmenter, _objects(("bottle", "scissors")), turns=2)
+    assert (same, total, worst) == (4, 4, 1.0)
