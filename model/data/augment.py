@@ -68,11 +68,12 @@ def frame_yaw(points: np.ndarray, rng: np.random.Generator, max_deg: float) -> n
     """Turn a cloud already in the network frame by a yaw drawn uniformly from +-``max_deg``.
 
     The service turns every cloud to a canonical yaw (principal axis along x) before the network
-    sees it, and training did the same, so the network only ever saw that exact frame. On clouds
-    whose principal axis lands differently (a real knife's voxel map, a noisy single view) the
-    frame is off by some degrees, and the network turned out brittle to it (``bench/tta.py`` scores
-    each view alone: the +-15 degree yaws against the frame itself). A yaw keeps every distance,
-    so the cached neighbourhoods stay valid.
+    sees it, and training did the same, so the network only ever saw that exact frame. A cloud
+    whose principal axis lands differently from its synthetic twin's (a real knife's voxel map, a
+    noisy single view) is seen some degrees off, and the network is brittle to that
+    (``bench/tta.py`` scores each view alone: the +-15 degree yaws against the frame itself). A
+    yaw keeps every distance, so the cached neighbourhoods stay valid. E20 in
+    ``docs/experiments.md`` fine-tuned with 20 degrees.
     """
     angle = np.deg2rad(rng.uniform(-max_deg, max_deg))
     c, s = np.cos(angle), np.sin(angle)
