@@ -25,7 +25,7 @@ from model.classes import class_names
 from model.data.cache import cached_subsets, take_subsets
 from model.data.dataset import load_split, make_variant
 from model.evaluation.predict import candidate_probabilities
-from model.geometry.pose import LIKELIHOOD_WEIGHT, UpPrior
+from model.geometry.pose import UpPrior
 from model.inference import Segmenter
 from model.metrics import object_ious, summarize
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
@@ -86,14 +86,16 @@ def main(argv: list[str] | None = None) -> None:
         "",
         f"Made by `python bench/pose.py --weights {shown(args.weights)}` (weights sha256 {card['sha256'][:16]}…), "
         f"{time.perf_counter() - t0:.0f} s on two CPU cores. gmIoU in percent; the validation split is put in random "
-        f"poses with seed {VAL_SO3_SEED}. The service uses weight {LIKELIHOOD_WEIGHT:g} with the share rule (model.geometry.pose), "
-        "chosen on the validation column.",
+        f"poses with seed {VAL_SO3_SEED}. The card serves weight {prior.weight:g} with the share rule (model.geometry.pose); "
+        "a rule is chosen on the validation column only. Every row is the network alone (no logit shift or smoothing).",
         "",
         "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",
         "|---" * (len(results) + 2) + "|",
     ]
+    validation: dict[str, float] = {}
     for label, weight, share in rules:
         scores = [chosen_scores(ious, probs, cids, prior, weight, share) for ious, probs, cids in results.values()]
+        validation[label] = scores[0].gmiou
         test = scores[-1]
         lines.append(
             f"| {label} | "
@@ -110,6 +112,12 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{oracle[-1].per_class[n]:.1f}" for n in names)
         + " |"
     )
+    best = max(validation, key=validation.get)
+    card_rule = f"prior + {prior.weight:g} x confidence, share in range"
+    lines += [
+        "",
+        f"Best on validation: {best} ({validation[best]:.2f}); the card's rule scores {validation.get(card_rule, float('nan')):.2f} there.",
+    ]
     served = Segmenter(network, ModelCard.parse(card))
     latency = segment_latency(served, sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
     lines += [
