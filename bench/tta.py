@@ -41,16 +41,6 @@ REAL_PROTOCOLS = ("tabletop", "single_view", "voxel")
 REAL_VIEWS = (1, 2, 3, MAX_VIEWS)
 
 
-def served_postprocess(segmenter: Segmenter, probs: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
-    """(S, N) network probabilities after the card's logit shift and smoothing, as served."""
-    out = probs
-    if segmenter.shift is not None:
-        out = np.stack([segmenter.shift.apply(p, int(c)) for p, c in zip(out, class_ids)])
-    if segmenter.smoothing is not None:
-        out = segmenter.smoothing.apply(out, neighbours)
-    return out
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
@@ -78,7 +68,8 @@ def main(argv: list[str] | None = None) -> None:
         out = {}
         for set_name, (by_view, labels, class_ids, neighbours) in sets.items():
             mean = np.mean([by_view[n] for n in names], axis=0)
-            out[set_name] = score(served_postprocess(segmenter, mean, class_ids, neighbours), labels, class_ids)
+            served = np.stack([segmenter.postprocess(p, int(c), n) for p, c, n in zip(mean, class_ids, neighbours)])
+            out[set_name] = score(served, labels, class_ids)
         return out
 
     classes = [c.name for c in CLASSES]

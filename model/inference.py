@@ -90,6 +90,17 @@ class Segmenter:
         network, card = load_torchscript(weights)
         return cls(network, ModelCard.parse(card, str(weights)), None if forward is None else forward(network))
 
+    def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray) -> np.ndarray:
+        """The card's rules after the network: (N,) graspable probabilities of one cloud, the
+        class's logit shift, then the smoothing along its (N, k) mesh neighbours. One place, so
+        that what ``bench/`` scores is what a request gets."""
+        out = probabilities
+        if self.shift is not None:
+            out = self.shift.apply(out, class_id)
+        if self.smoothing is not None:
+            out = self.smoothing.apply(out, neighbours)
+        return out
+
     @torch.inference_mode()
     def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1) -> Segmentation:
         """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
@@ -123,10 +134,7 @@ class Segmenter:
             if views > 1:
                 extra = graspable_probability(self.forward, apply_views(frames[chosen], maps[1:]), cls, nbr)
                 prob_sampled = np.vstack([prob_sampled[None], extra]).mean(axis=0)
-        if self.shift is not None:
-            prob_sampled = self.shift.apply(prob_sampled, class_id)
-        if self.smoothing is not None:
-            prob_sampled = self.smoothing.apply(prob_sampled, nb.indices)
+        prob_sampled = self.postprocess(prob_sampled, class_id, nb.indices)
         t3 = time.perf_counter()
         if len(points) <= self.points:
             # every received point is itself among the first len(points) sampled (repeats come after
