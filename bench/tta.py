@@ -12,7 +12,10 @@ voxel maps, ``model.training.train.Validation``), each view's probabilities then
 shift and smoothing, as served; and, when ``../shared/realdata`` is there, on its real objects
 sent by the client protocols through the served path. A view alone that scores far below the
 identity says the network depends on the exact canonical frame (what ``frame_yaw_deg`` in
-training is for). Choose by validation and the real objects, never by the test splits.
+training is for). A last table chooses, per object, the one view the network is surest of instead
+of averaging (a rule not served: it would keep one answer where a knife's two ends look alike,
+but only if confidence tells the right end). Choose by validation and the real objects, never by
+the test splits.
 """
 
 from __future__ import annotations
@@ -39,6 +42,15 @@ from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 REAL_PROTOCOLS = ("tabletop", "single_view", "voxel")
 REAL_VIEWS = (1, 2, 3, MAX_VIEWS)
+# sets of views to choose one from per object (the frame against its half turn or its mirror)
+CHOICES = (("identity", "yaw 180"), ("identity", "mirror x"), ("identity", "yaw 180", "mirror x", "mirror y"))
+
+
+def most_confident(probabilities: np.ndarray) -> np.ndarray:
+    """(V, S, N) probabilities of V views -> (S, N): per object, the view whose probabilities lie
+    furthest from 0.5 on average."""
+    margin = np.abs(probabilities - 0.5).mean(axis=2)  # (V, S)
+    return np.take_along_axis(probabilities, margin.argmax(axis=0)[None, :, None], axis=0)[0]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -64,11 +76,12 @@ def main(argv: list[str] | None = None) -> None:
         }
         sets[v.name] = (by_view, v.labels, v.class_ids, v.neighbours)
 
-    def scored(names: tuple[str, ...]) -> dict[str, SegmentationScores]:
+    def scored(names: tuple[str, ...], choose: bool = False) -> dict[str, SegmentationScores]:
         out = {}
         for set_name, (by_view, labels, class_ids, neighbours) in sets.items():
-            mean = np.mean([by_view[n] for n in names], axis=0)
-            served = np.stack([segmenter.postprocess(p, int(c), n) for p, c, n in zip(mean, class_ids, neighbours)])
+            stacked = np.stack([by_view[n] for n in names])  # (V, S, N)
+            combined = most_confident(stacked) if choose else stacked.mean(axis=0)
+            served = np.stack([segmenter.postprocess(p, int(c), n) for p, c, n in zip(combined, class_ids, neighbours)])
             out[set_name] = score(served, labels, class_ids)
         return out
 
@@ -76,8 +89,8 @@ def main(argv: list[str] | None = None) -> None:
     header = "| views | forwards | validation mean | " + " | ".join(sets) + " | " + " | ".join(classes) + " |"
     rule = "|---" * (3 + len(sets) + len(classes)) + "|"
 
-    def row(label: str, names: tuple[str, ...]) -> str:
-        s = scored(names)
+    def row(label: str, names: tuple[str, ...], choose: bool = False) -> str:
+        s = scored(names, choose)
         per_class = [np.mean([s[n].per_class[c] for n in s]) for c in classes]
         return (
             f"| {label} | {len(names)} | {np.mean([x.gmiou for x in s.values()]):.2f} | "
@@ -106,6 +119,15 @@ def main(argv: list[str] | None = None) -> None:
         header,
         rule,
         *[row(f"`views={n}`", SERVED[:n]) for n in range(1, MAX_VIEWS + 1)],
+        "",
+        "## One view chosen per object, the one the network is surest of (not served)",
+        "",
+        "Where an end is ambiguous (a knife's handle or blade), averaging a view with its half turn blurs the two "
+        "answers; choosing the view whose probabilities lie furthest from 0.5 on average would keep one.",
+        "",
+        header,
+        rule,
+        *[row(" or ".join(names), names, choose=True) for names in CHOICES],
     ]
     real = real_objects(args.real)
     if real:
