@@ -12,7 +12,7 @@ voxel maps, ``model.training.train.Validation``), each view's probabilities then
 shift and smoothing, as served; and, when ``../shared/realdata`` is there, on its real objects
 sent by the client protocols through the served path. A view alone that scores far below the
 identity says the network depends on the exact canonical frame (what ``frame_yaw_deg`` in
-training is for). A last table chooses, per object, the one view the network is surest of instead
+training is for). A third table chooses, per object, the one view the network is surest of instead
 of averaging (a rule not served: it would keep one answer where a knife's two ends look alike,
 but only if confidence tells the right end). Choose by validation and the real objects, never by
 the test splits.
