@@ -1,0 +1,17 @@
+"""The bench scripts are files, not package modules: the tests load them by path."""
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+
+
+def load_bench(name: str) -> ModuleType:
+    """bench/<name>.py as a module."""
+    sys.path.insert(0, str(BENCH))  # the bench scripts import their shared helpers by file name
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

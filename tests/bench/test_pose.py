@@ -1,24 +1,11 @@
 """bench/pose.py is a script, not a package module, so nothing else calls it: this keeps it from
 breaking unseen when the evaluation functions it uses change (it did once)."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import torch
 
 from model.data.dataset import build_dataset, load_split
 from model.network.dgcnn import DGCNNPartSeg
-
-BENCH = Path(__file__).resolve().parents[2] / "bench"
-
-
-def load_bench(name: str):
-    sys.path.insert(0, str(BENCH))  # the bench scripts import their shared helpers by file name
-    spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from tests.bench import load_bench
 
 
 def test_every_up_candidate_of_every_shape_is_scored(tmp_path):

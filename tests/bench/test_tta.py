@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from tests.bench.test_pose import load_bench
+from tests.bench import load_bench
 
 
 def test_the_view_furthest_from_one_half_is_chosen_per_object():
