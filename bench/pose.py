@@ -92,10 +92,10 @@ def main(argv: list[str] | None = None) -> None:
         "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",
         "|---" * (len(results) + 2) + "|",
     ]
-    validation: dict[str, float] = {}
+    validation: dict[tuple[float | None, bool], tuple[str, float]] = {}  # (weight, share) -> label, gmIoU
     for label, weight, share in rules:
         scores = [chosen_scores(ious, probs, cids, prior, weight, share) for ious, probs, cids in results.values()]
-        validation[label] = scores[0].gmiou
+        validation[weight, share] = label, scores[0].gmiou
         test = scores[-1]
         lines.append(
             f"| {label} | "
@@ -112,12 +112,9 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{oracle[-1].per_class[n]:.1f}" for n in names)
         + " |"
     )
-    best = max(validation, key=validation.get)
-    card_rule = f"prior + {prior.weight:g} x confidence, share in range"
-    lines += [
-        "",
-        f"Best on validation: {best} ({validation[best]:.2f}); the card's rule scores {validation.get(card_rule, float('nan')):.2f} there.",
-    ]
+    best, best_score = max(validation.values(), key=lambda rule: rule[1])
+    _, card_score = validation.get((prior.weight, True), ("", float("nan")))
+    lines += ["", f"Best on validation: {best} ({best_score:.2f}); the card's rule scores {card_score:.2f} there."]
     served = Segmenter(network, ModelCard.parse(card))
     latency = segment_latency(served, sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
     lines += [

@@ -10,7 +10,8 @@ BENCH = Path(__file__).resolve().parents[2] / "bench"
 
 def load_bench(name: str) -> ModuleType:
     """bench/<name>.py as a module."""
-    sys.path.insert(0, str(BENCH))  # the bench scripts import their shared helpers by file name
+    if str(BENCH) not in sys.path:  # the bench scripts import their shared helpers by file name
+        sys.path.insert(0, str(BENCH))
     spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
