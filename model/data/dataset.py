@@ -27,7 +27,7 @@ SPLIT_FRACTIONS = (0.70, 0.15, 0.15)
 VARIANTS = ("noise_0.01", "noise_0.02", "uneven_density", "partial_view", "so3")
 DENSE_SAMPLES = 8192
 # clouds as clients send them (model.data.protocols), for training; resampled as the service does
-SENSOR_KINDS = ("single_view", "sparse", "voxel", "voxel_view", "sparse_view")
+SENSOR_KINDS = ("single_view", "sparse", "voxel", "voxel_view", "sparse_view", "voxel_band")
 OUTLIER_SHARE = 0.01  # at most this share of a single view's points are stray returns
 VIEW_KINDS = ("single_view", "voxel_view", "sparse_view")  # the kinds one camera sees, stray returns and all
 

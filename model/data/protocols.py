@@ -22,6 +22,7 @@ ELEVATION_DEG = (25.0, 65.0)  # a camera looking down at a table, as robots moun
 NOISE_OF_DIAGONAL = 0.004  # depth-sensor noise, as a share of the bounding-box diagonal
 SPARSE_POINTS = (300, 1000)
 VOXEL_CELLS = 32
+VOXEL_BAND = (0.6, 0.9)  # a fused map's band around the surface, in cell widths (training only)
 
 
 @dataclass(frozen=True)
@@ -83,19 +84,40 @@ def sparse(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, cou
     return tabletop(*subsample(points, labels, rng, count), rng)
 
 
-def voxelize(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, cells: int = VOXEL_CELLS) -> tuple[np.ndarray, np.ndarray]:
+def voxelize(
+    points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, cells: int = VOXEL_CELLS, band: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """The centres of the occupied cells of a ``cells``-wide cubic grid over the object, jittered
     within their cell, each labelled by the majority of the points inside it (graspable on a tie:
-    a voxel map marks a cell graspable when any of it is)."""
+    a voxel map marks a cell graspable when any of it is).
+
+    With ``band`` > 0 a cell is occupied when its centre lies within ``band`` cell widths of the
+    surface, as a fused map (a TSDF's truncation band, a conservative voxeliser) marks it: a blade
+    thinner than a cell then fills two cells, as thick as its handle, which is how real voxel maps
+    show knives. Each such cell takes its nearest point's label.
+    """
     low = points.min(axis=0)
     size = float(np.ptp(points, axis=0).max()) / cells
     cell = np.minimum(((points - low) / size).astype(np.int64), cells - 1)
-    keys = (cell[:, 0] * cells + cell[:, 1]) * cells + cell[:, 2]
-    occupied, inverse = np.unique(keys, return_inverse=True)
-    share = np.bincount(inverse, weights=labels.astype(np.float64)) / np.bincount(inverse)
-    centre_cells = np.stack([occupied // (cells * cells), (occupied // cells) % cells, occupied % cells], axis=1)
+    if band > 0.0:
+        reach = int(np.ceil(band))
+        steps = np.arange(-reach, reach + 1)
+        offsets = np.stack(np.meshgrid(steps, steps, steps, indexing="ij"), axis=-1).reshape(-1, 3)
+        near = (np.unique(cell, axis=0)[:, None, :] + offsets + reach).reshape(-1, 3)  # shifted >= 0
+        wide = cells + 2 * reach
+        keys = np.unique((near[:, 0] * wide + near[:, 1]) * wide + near[:, 2])
+        candidates = np.stack([keys // (wide * wide), (keys // wide) % wide, keys % wide], axis=1) - reach
+        distance, nearest = cKDTree(points).query(low + (candidates + 0.5) * size)
+        inside = distance <= band * size
+        centre_cells, cell_labels = candidates[inside], labels[nearest[inside]]
+    else:
+        keys = (cell[:, 0] * cells + cell[:, 1]) * cells + cell[:, 2]
+        occupied, inverse = np.unique(keys, return_inverse=True)
+        share = np.bincount(inverse, weights=labels.astype(np.float64)) / np.bincount(inverse)
+        centre_cells = np.stack([occupied // (cells * cells), (occupied // cells) % cells, occupied % cells], axis=1)
+        cell_labels = (share >= 0.5).astype(np.uint8)
     centres = low + (centre_cells + 0.5 + rng.uniform(-0.5, 0.5, centre_cells.shape)) * size
-    return centres, (share >= 0.5).astype(np.uint8)
+    return centres, cell_labels
 
 
 def voxel(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:
@@ -121,9 +143,17 @@ def sparse_view(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator
     return single_view(*subsample(points, labels, rng), rng)
 
 
+def voxel_band(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:
+    """``voxel`` from a fused map: cells within 0.6-0.9 of a cell width of the surface are occupied
+    (``voxelize`` with a band), so thin parts fill two cells and a knife's blade is as thick as its
+    handle (training only)."""
+    return tabletop(*voxelize(points, labels, rng, band=float(rng.uniform(*VOXEL_BAND))), rng)
+
+
 TRANSFORMS = {"tabletop": tabletop, "single_view": single_view, "sparse": sparse, "voxel": voxel, "any_pose": any_pose}
-# the protocols composed, for training: a single view of an object that is already coarse
-TRAINING_TRANSFORMS = {**TRANSFORMS, "voxel_view": voxel_view, "sparse_view": sparse_view}
+# the protocols composed or varied, for training: a single view of an object that is already
+# coarse, a voxel map fused with a band
+TRAINING_TRANSFORMS = {**TRANSFORMS, "voxel_view": voxel_view, "sparse_view": sparse_view, "voxel_band": voxel_band}
 
 
 def client_cloud(protocol: str, points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:

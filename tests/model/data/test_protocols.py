@@ -3,7 +3,18 @@
 import numpy as np
 import pytest
 
-from model.data.protocols import PROTOCOLS, camera_view, client_cloud, end_correct, sparse, sparse_view, tabletop, voxel_view, voxelize
+from model.data.protocols import (
+    PROTOCOLS,
+    camera_view,
+    client_cloud,
+    end_correct,
+    sparse,
+    sparse_view,
+    tabletop,
+    voxel_band,
+    voxel_view,
+    voxelize,
+)
 
 
 def sphere(n: int = 4000, seed: int = 0) -> np.ndarray:
@@ -62,6 +73,35 @@ def test_voxel_centres_lie_inside_the_grid_one_per_occupied_cell():
     occupied = np.unique(np.minimum(((points - low) / size).astype(int), 31), axis=0)
     assert len(occupied) == len(centres)
     assert np.mean(cell_labels == (centres[:, 0] > 0)) > 0.97  # labels follow their cell's points
+
+
+def plate(cells_thick: float, n: int = 20000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Both faces of a 10 cm square plate ``cells_thick`` of a 32-cell grid's cell thick, its
+    left half labelled 1: a knife's blade as far as voxels are concerned."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0.0, 0.1, (n, 2))
+    z = np.where(rng.random(n) < 0.5, 0.0, cells_thick * 0.1 / 32) + 0.0123  # off the grid's lines
+    return np.column_stack([xy, z]), (xy[:, 0] < 0.05).astype(np.uint8)
+
+
+@pytest.mark.parametrize("band", [0.6, 0.9])
+def test_a_fused_voxel_map_makes_a_thin_plate_two_cells_thick(band):
+    points, labels = plate(0.3)
+    low, size = points.min(axis=0), np.ptp(points, axis=0).max() / 32
+
+    def layers(centres: np.ndarray) -> float:  # mean occupied cells per (x, y) column
+        cells = np.floor((centres - low) / size).astype(int)
+        return float(np.unique(cells[:, 0] * 100 + cells[:, 1], return_counts=True)[1].mean())
+
+    assert layers(voxelize(points, labels, np.random.default_rng(0))[0]) < 1.5  # one cell: the plate is thinner
+    centres, cell_labels = voxelize(points, labels, np.random.default_rng(0), band=band)
+    assert 1.8 < layers(centres) <= 3.0
+    # every occupied cell's centre is within the band of the surface, and cells take their side's label
+    cells = np.floor((centres - low) / size).astype(int)
+    assert (cells >= -1).all() and (cells <= 32).all()
+    assert np.mean(cell_labels == (centres[:, 0] < 0.05)) > 0.97
+    cloud = voxel_band(points, labels, np.random.default_rng(0))
+    assert cloud.orientation == "up" and len(cloud.points) == len(cloud.labels) > 32 * 32
 
 
 @pytest.mark.parametrize("seed", range(3))
