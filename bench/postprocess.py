@@ -160,6 +160,10 @@ def main(argv: list[str] | None = None) -> None:
             gm_row(f"the card's smoothing ({served.tag()})", lambda p, n, c: served.apply(p, n)),
             gm_row("per-class shift, then the card's smoothing", then_served(with_shifts(chosen))),
         ]
+    card_shift = LogitShift.from_card(card)
+    served_shift = {} if card_shift is None else {c.id: card_shift.offset(c.id) for c in CLASSES}
+    if served_shift != {c.id: chosen[c.id] for c in CLASSES}:  # the card was set otherwise (docs/model.md says why)
+        lines.append(gm_row("the card's shift, then its smoothing (as served)", then_served(with_shifts(served_shift))))
     text = "\n".join(lines) + "\n"
     args.out.write_text(text)
     print(text)

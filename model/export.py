@@ -157,7 +157,7 @@ def _compact(stage: dict) -> dict:
 
 
 def _shift_card(shift: LogitShift) -> dict:
-    return {"offsets": shift.as_card(), "source": "model.threshold; chosen on validation by bench/postprocess.py"}
+    return {"offsets": shift.as_card(), "source": "model.threshold; chosen with bench/postprocess.py (docs/model.md says on what)"}
 
 
 # what export() measures or writes itself, and the metrics, which must be measured again
