@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from model.data.protocols import (
     PROTOCOLS,
@@ -80,7 +81,7 @@ def plate(cells_thick: float, n: int = 20000, seed: int = 0) -> tuple[np.ndarray
     left half labelled 1: a knife's blade as far as voxels are concerned."""
     rng = np.random.default_rng(seed)
     xy = rng.uniform(0.0, 0.1, (n, 2))
-    z = np.where(rng.random(n) < 0.5, 0.0, cells_thick * 0.1 / 32) + 0.0123  # off the grid's lines
+    z = np.where(rng.random(n) < 0.5, 0.0, cells_thick * 0.1 / 32) + 0.0123
     return np.column_stack([xy, z]), (xy[:, 0] < 0.05).astype(np.uint8)
 
 
@@ -99,6 +100,7 @@ def test_a_fused_voxel_map_makes_a_thin_plate_two_cells_thick(band):
     # every occupied cell's centre is within the band of the surface, and cells take their side's label
     cells = np.floor((centres - low) / size).astype(int)
     assert (cells >= -1).all() and (cells <= 32).all()
+    assert cKDTree(points).query(low + (cells + 0.5) * size)[0].max() <= band * size + 1e-12
     assert np.mean(cell_labels == (centres[:, 0] < 0.05)) > 0.97
     cloud = voxel_band(points, labels, np.random.default_rng(0))
     assert cloud.orientation == "up" and len(cloud.points) == len(cloud.labels) > 32 * 32
