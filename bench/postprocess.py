@@ -77,6 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(2)
     network, card = load_torchscript(args.weights)
     served = MeshSmoothing.from_card(card)
+    card_shift = LogitShift.from_card(card)
     k, method, cache_dir = int(card["k"]), card["neighbourhood"]["method"], args.data / "cache"
     graph = card["neighbourhood"].get("graph", "delaunay")
     sets = {}
@@ -114,7 +115,7 @@ def main(argv: list[str] | None = None) -> None:
         "own probabilities. The card serves: "
         + (served.tag() if served else "no smoothing")
         + "; logit shift "
-        + (LogitShift.from_card(card).spec() if LogitShift.from_card(card) else "none")
+        + (card_shift.spec() if card_shift else "none")
         + ".",
         "",
         "## Smoothing along the mesh: k neighbours, blend a, rounds",
@@ -160,7 +161,6 @@ def main(argv: list[str] | None = None) -> None:
             gm_row(f"the card's smoothing ({served.tag()})", lambda p, n, c: served.apply(p, n)),
             gm_row("per-class shift, then the card's smoothing", then_served(with_shifts(chosen))),
         ]
-    card_shift = LogitShift.from_card(card)
     served_shift = {} if card_shift is None else {c.id: card_shift.offset(c.id) for c in CLASSES}
     if served_shift != {c.id: chosen[c.id] for c in CLASSES}:  # the card was set otherwise (docs/model.md says why)
         lines.append(gm_row("the card's shift, then its smoothing (as served)", then_served(with_shifts(served_shift))))

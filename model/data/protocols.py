@@ -144,9 +144,9 @@ def sparse_view(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator
 
 
 def voxel_band(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator) -> ClientCloud:
-    """``voxel`` from a fused map: cells within 0.6-0.9 of a cell width of the surface are occupied
-    (``voxelize`` with a band), so thin parts fill two cells and a knife's blade is as thick as its
-    handle (training only)."""
+    """``voxel`` from a fused map: cells within ``VOXEL_BAND`` cell widths of the surface are
+    occupied (``voxelize`` with a band), so thin parts fill two cells and a knife's blade is as
+    thick as its handle (training only)."""
     return tabletop(*voxelize(points, labels, rng, band=float(rng.uniform(*VOXEL_BAND))), rng)
 
 
