@@ -84,6 +84,16 @@ def sparse(points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, cou
     return tabletop(*subsample(points, labels, rng, count), rng)
 
 
+def _cell_keys(cells: np.ndarray, width: int) -> np.ndarray:
+    """One integer per (i, j, k) cell of a ``width``-wide grid, so cells are found unique fast."""
+    return (cells[:, 0] * width + cells[:, 1]) * width + cells[:, 2]
+
+
+def _key_cells(keys: np.ndarray, width: int) -> np.ndarray:
+    """The (i, j, k) cells of ``_cell_keys``."""
+    return np.stack([keys // (width * width), (keys // width) % width, keys % width], axis=1)
+
+
 def voxelize(
     points: np.ndarray, labels: np.ndarray, rng: np.random.Generator, cells: int = VOXEL_CELLS, band: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -99,22 +109,20 @@ def voxelize(
     low = points.min(axis=0)
     size = float(np.ptp(points, axis=0).max()) / cells
     cell = np.minimum(((points - low) / size).astype(np.int64), cells - 1)
-    if band > 0.0:
+    occupied, inverse = np.unique(_cell_keys(cell, cells), return_inverse=True)
+    centre_cells = _key_cells(occupied, cells)
+    if band > 0.0:  # every cell within reach of an occupied one is a candidate, kept by its distance
         reach = int(np.ceil(band))
         steps = np.arange(-reach, reach + 1)
         offsets = np.stack(np.meshgrid(steps, steps, steps, indexing="ij"), axis=-1).reshape(-1, 3)
-        near = (np.unique(cell, axis=0)[:, None, :] + offsets + reach).reshape(-1, 3)  # shifted >= 0
-        wide = cells + 2 * reach
-        keys = np.unique((near[:, 0] * wide + near[:, 1]) * wide + near[:, 2])
-        candidates = np.stack([keys // (wide * wide), (keys // wide) % wide, keys % wide], axis=1) - reach
+        wide = cells + 2 * reach  # the grid grown by the reach on every side, so keys stay >= 0
+        near = np.unique(_cell_keys((centre_cells[:, None, :] + offsets + reach).reshape(-1, 3), wide))
+        candidates = _key_cells(near, wide) - reach
         distance, nearest = cKDTree(points).query(low + (candidates + 0.5) * size)
         inside = distance <= band * size
         centre_cells, cell_labels = candidates[inside], labels[nearest[inside]]
     else:
-        keys = (cell[:, 0] * cells + cell[:, 1]) * cells + cell[:, 2]
-        occupied, inverse = np.unique(keys, return_inverse=True)
         share = np.bincount(inverse, weights=labels.astype(np.float64)) / np.bincount(inverse)
-        centre_cells = np.stack([occupied // (cells * cells), (occupied // cells) % cells, occupied % cells], axis=1)
         cell_labels = (share >= 0.5).astype(np.uint8)
     centres = low + (centre_cells + 0.5 + rng.uniform(-0.5, 0.5, centre_cells.shape)) * size
     return centres, cell_labels
