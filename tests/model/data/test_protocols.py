@@ -81,7 +81,7 @@ def plate(cells_thick: float, n: int = 20000, seed: int = 0) -> tuple[np.ndarray
     left half labelled 1: a knife's blade as far as voxels are concerned."""
     rng = np.random.default_rng(seed)
     xy = rng.uniform(0.0, 0.1, (n, 2))
-    z = np.where(rng.random(n) < 0.5, 0.0, cells_thick * 0.1 / 32) + 0.0123
+    z = np.where(rng.random(n) < 0.5, 0.0, cells_thick * 0.1 / 32) + 0.0123  # off the grid's lines
     return np.column_stack([xy, z]), (xy[:, 0] < 0.05).astype(np.uint8)
 
 
