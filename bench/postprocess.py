@@ -1,4 +1,4 @@
-"""Does post-processing the network's probabilities raise IoU? Two cheap rules, measured.
+"""Does post-processing the network's probabilities raise IoU? Three cheap rules, measured.
 
     python bench/postprocess.py [--weights weights/graspseg_dgcnn.pt] [--data data] [--out docs/postprocess.md]
 
@@ -12,8 +12,16 @@
    the smoothing and the 0.5 threshold, chosen on validation with the card's smoothing after it, as
    it would be served (the card's ``postprocess.logit_shift``). Worth it only if the network's 0.5
    is not where IoU peaks for a class.
+3. One end segment (``model.geometry.end_segment``): a class's graspable part re-drawn as the
+   segment at one end of the cloud's principal axis, the end nearer the served part and as many
+   points as it has, after the card's shift and smoothing. Worth it for a class whose graspable
+   part ends the object along its length, where the network marks a stretch in the middle or
+   bits at both ends. Every class is tried alone; only ``END_CLASSES``, whose graspable part
+   ends the object along its longest axis on every sub-type, can be kept, where their validation
+   mean rises (the card's ``postprocess.end_segment.classes``). A bottle's cap ends it along its
+   height, but a short wide bottle's longest axis lies across it.
 
-Both are chosen on validation, by the mean over the clean split and its objects as single views
+All three are chosen on validation, by the mean over the clean split and its objects as single views
 and voxel maps (the sets a training run keeps its epoch by, ``model.training.train.Validation``),
 and then read on the test sets, never chosen there. Every row starts from the network's own
 probabilities, whatever the card serves.
@@ -32,6 +40,7 @@ from model.classes import CLASSES
 from model.data.dataset import load_split
 from model.evaluation.evaluate import EVAL_SETS, scores_table
 from model.evaluation.predict import predict_graspable, score, split_probabilities
+from model.geometry.end_segment import EndSegment
 from model.geometry.smoothing import MeshSmoothing
 from model.threshold import LogitShift
 from model.training.train import Validation
@@ -45,6 +54,9 @@ SMOOTHING = (
 SHIFTS = np.round(np.arange(-1.5, 2.01, 0.25), 2)
 VAL_KINDS = ("single_view", "voxel")  # validation objects as clients send them, as training scores them
 CHOICE = ("val", *[f"val_{kind}" for kind in VAL_KINDS])  # rules are chosen by the mean over these
+# classes whose graspable part ends the object along its longest axis (a knife's handle, a pair
+# of scissors' rings), the only ones the end segment may serve
+END_CLASSES = ("knife", "scissors")
 SETS = (*CHOICE, *[s for s in EVAL_SETS if s != "test_so3"])  # the SO(3) set needs the pose found first
 
 
@@ -53,19 +65,19 @@ def shifted(probs: np.ndarray, class_ids: np.ndarray, shift: dict[int, float]) -
     return expit(logit(probs.astype(np.float64)) + np.array([shift.get(int(c), 0.0) for c in class_ids])[:, None])
 
 
-def unchanged(probs: np.ndarray, neighbours: np.ndarray, class_ids: np.ndarray) -> np.ndarray:
+def unchanged(probs: np.ndarray, neighbours: np.ndarray, class_ids: np.ndarray, *_) -> np.ndarray:
     """The network's probabilities as they are."""
     return probs
 
 
 def smoothed(rule: tuple[int, float, int]):
     """The probabilities under one smoothing rule from ``SMOOTHING``."""
-    return lambda probs, neighbours, class_ids: MeshSmoothing(*rule).apply(probs, neighbours)
+    return lambda probs, neighbours, class_ids, *_: MeshSmoothing(*rule).apply(probs, neighbours)
 
 
 def with_shifts(shift: dict[int, float]):
     """The probabilities under per-class logit shifts."""
-    return lambda probs, neighbours, class_ids: shifted(probs, class_ids, shift)
+    return lambda probs, neighbours, class_ids, *_: shifted(probs, class_ids, shift)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -78,22 +90,24 @@ def main(argv: list[str] | None = None) -> None:
     network, card = load_torchscript(args.weights)
     served = MeshSmoothing.from_card(card)
     card_shift = LogitShift.from_card(card)
+    card_end = EndSegment.from_card(card)
     k, method, cache_dir = int(card["k"]), card["neighbourhood"]["method"], args.data / "cache"
     graph = card["neighbourhood"].get("graph", "delaunay")
     sets = {}
     for name in [s for s in SETS if s not in CHOICE[1:]]:
         split = load_split(args.data / f"{name}.npz")
         scored = split_probabilities(network, k, method, split, name, cache_dir, graph=graph)
-        sets[name] = (scored.probs, scored.labels, scored.neighbours, split.class_ids)
+        sets[name] = (scored.probs, scored.labels, scored.neighbours, split.class_ids, scored.points)
     # the validation objects as clients send them, the very clouds a training run is scored on
     validation = Validation.load({"k": k, "neighbourhood": method, "graph": graph, "val_kinds": list(VAL_KINDS)}, args.data)
     for v in validation.sets[1:]:
-        sets[f"val_{v.name}"] = (predict_graspable(network, v.points, v.class_ids, v.neighbours), v.labels, v.neighbours, v.class_ids)
+        probs = predict_graspable(network, v.points, v.class_ids, v.neighbours)
+        sets[f"val_{v.name}"] = (probs, v.labels, v.neighbours, v.class_ids, v.points)
 
     def scores(name: str, rule):
         """A rule's probabilities scored by the evaluation's one threshold (``score``)."""
-        probs, labels, neighbours, class_ids = sets[name]
-        return score(rule(probs, neighbours, class_ids), labels, class_ids)
+        probs, labels, neighbours, class_ids, points = sets[name]
+        return score(rule(probs, neighbours, class_ids, points), labels, class_ids)
 
     def chosen_by(rule) -> float:
         """The mean gmIoU over the validation sets rules are chosen by."""
@@ -116,6 +130,8 @@ def main(argv: list[str] | None = None) -> None:
         + (served.tag() if served else "no smoothing")
         + "; logit shift "
         + (card_shift.spec() if card_shift else "none")
+        + "; end segment "
+        + (", ".join(card_end.classes) if card_end else "none")
         + ".",
         "",
         "## Smoothing along the mesh: k neighbours, blend a, rounds",
@@ -137,7 +153,7 @@ def main(argv: list[str] | None = None) -> None:
 
     def then_served(rule):
         """``rule``, then the card's smoothing (if it serves one), as the service would apply both."""
-        return rule if served is None else lambda p, n, c: served.apply(rule(p, n, c), n)
+        return rule if served is None else lambda p, n, c, *_: served.apply(rule(p, n, c), n)
 
     chosen: dict[int, float] = {}
     for cls in CLASSES:
@@ -158,12 +174,45 @@ def main(argv: list[str] | None = None) -> None:
     ]
     if served is not None:  # what would be served: the shift, then the card's smoothing
         lines += [
-            gm_row(f"the card's smoothing ({served.tag()})", lambda p, n, c: served.apply(p, n)),
+            gm_row(f"the card's smoothing ({served.tag()})", lambda p, n, c, *_: served.apply(p, n)),
             gm_row("per-class shift, then the card's smoothing", then_served(with_shifts(chosen))),
         ]
     served_shift = {} if card_shift is None else {c.id: card_shift.offset(c.id) for c in CLASSES}
     if served_shift != {c.id: chosen[c.id] for c in CLASSES}:  # the card was set otherwise (docs/model.md says why)
         lines.append(gm_row("the card's shift, then its smoothing (as served)", then_served(with_shifts(served_shift))))
+    as_served = then_served(with_shifts(served_shift))
+
+    def end_segment(classes: tuple[str, ...]):
+        """The card's shift and smoothing, then ``classes``' parts drawn as one end segment."""
+        rule = EndSegment(classes)
+        return lambda p, n, c, x: np.stack([rule.apply(q, y, int(i)) for q, y, i in zip(as_served(p, n, c), x, c)])
+
+    gains = {cls.name: class_choice(end_segment((cls.name,)), cls.name) - class_choice(as_served, cls.name) for cls in CLASSES}
+    kept = tuple(name for name, gain in gains.items() if gain > 0 and name in END_CLASSES)
+    lines += [
+        "",
+        "## One end segment, after the card's shift and smoothing",
+        "",
+        "Each class alone, its validation mean with the rule minus without: "
+        + ", ".join(f"{name} {gain:+.2f}" for name, gain in gains.items())
+        + ". Kept, of "
+        + ", ".join(END_CLASSES)
+        + " (the classes whose part ends them along their longest axis): "
+        + (", ".join(kept) or "none")
+        + ("" if set(kept) == set(card_end.classes if card_end else ()) else " (not the card's: re-export with --end-segment)")
+        + ".",
+        "",
+        "| rule | validation mean | " + " | ".join(SETS) + " |",
+        "|---" * (len(SETS) + 2) + "|",
+        gm_row("the card's shift, then its smoothing", as_served),
+        gm_row("then one end segment for " + (", ".join(kept) or "no class"), end_segment(kept)),
+        "",
+    ]
+    rows = []
+    for name in SETS:
+        rows.append((f"{name}, without", scores(name, as_served), ""))
+        rows.append((f"{name}, with", scores(name, end_segment(kept)), ""))
+    lines += scores_table(rows, first_column="set, end segment")
     text = "\n".join(lines) + "\n"
     args.out.write_text(text)
     print(text)

@@ -67,21 +67,21 @@ def main(argv: list[str] | None = None) -> None:
     graph = hood.get("graph", "delaunay")
     config = {"k": int(card["k"]), "neighbourhood": hood["method"], "graph": graph, "val_kinds": ["single_view", "voxel"]}
     validation = Validation.load(config, args.data)
-    sets = {}  # set name -> (view name -> the network's probabilities), labels, class ids, neighbours
+    sets = {}  # set name -> (view name -> the network's probabilities), labels, class ids, neighbours, points
     for v in validation.sets:
         framed = np.stack([to_network_frame(p) for p in v.points])
         by_view = {
             name: network_probabilities(network, (framed @ view.T).astype(np.float32), v.class_ids, v.neighbours)
             for name, view in VIEWS.items()
         }
-        sets[v.name] = (by_view, v.labels, v.class_ids, v.neighbours)
+        sets[v.name] = (by_view, v.labels, v.class_ids, v.neighbours, framed)
 
     def scored(names: tuple[str, ...], choose: bool = False) -> dict[str, SegmentationScores]:
         out = {}
-        for set_name, (by_view, labels, class_ids, neighbours) in sets.items():
+        for set_name, (by_view, labels, class_ids, neighbours, points) in sets.items():
             stacked = np.stack([by_view[n] for n in names])  # (V, S, N)
             combined = most_confident(stacked) if choose else stacked.mean(axis=0)
-            served = np.stack([segmenter.postprocess(p, int(c), n) for p, c, n in zip(combined, class_ids, neighbours)])
+            served = np.stack([segmenter.postprocess(p, int(c), n, x) for p, c, n, x in zip(combined, class_ids, neighbours, points)])
             out[set_name] = score(served, labels, class_ids)
         return out
 

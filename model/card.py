@@ -12,6 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from model.geometry.end_segment import EndSegment
 from model.threshold import LogitShift
 
 
@@ -61,11 +62,26 @@ class LogitShiftCard(BaseModel):
         return value
 
 
+class EndSegmentCard(BaseModel):
+    """Class names whose graspable part is drawn as one end segment (model.geometry.end_segment)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    classes: list[str]
+
+    @field_validator("classes")
+    @classmethod
+    def _known_classes(cls, value: list[str]) -> list[str]:
+        EndSegment(tuple(value))  # raises, naming the unknown classes
+        return value
+
+
 class PostprocessCard(BaseModel):
     model_config = ConfigDict(extra="allow")
 
     smoothing: SmoothingCard | None = None
     logit_shift: LogitShiftCard | None = None
+    end_segment: EndSegmentCard | None = None
 
 
 class ModelCard(BaseModel):

@@ -18,6 +18,7 @@ from pathlib import Path
 import torch
 
 from model.classes import CLASSES
+from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
@@ -160,17 +161,21 @@ def _shift_card(shift: LogitShift) -> dict:
     return {"offsets": shift.as_card(), "source": "model.threshold; chosen with bench/postprocess.py (docs/model.md says on what)"}
 
 
+def _end_card(rule: EndSegment) -> dict:
+    return {**rule.as_card(), "source": "model.geometry.end_segment; chosen by bench/postprocess.py"}
+
+
 # what export() measures or writes itself, and the metrics, which must be measured again
 _MEASURED = {"name", "version", "file", "classes", "points", "k", "inputs", "outputs", "torch_version", "exported_at"}
 _MEASURED |= {"export_check", "pt2_file", "pt2_sha256", "sha256", "metrics"}
 
 
-def rescript(weights: Path, out: Path, version: str, shift: LogitShift | None = None) -> dict:
+def rescript(weights: Path, out: Path, version: str, shift: LogitShift | None = None, end_segment: EndSegment | None = None) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
-    For a change to how the network computes, or to the card's logit shift (``shift``), not to
-    what it learnt."""
+    For a change to how the network computes, or to the card's logit shift (``shift``) or end
+    segment classes (``end_segment``, none when empty), not to what it learnt."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
@@ -178,6 +183,8 @@ def rescript(weights: Path, out: Path, version: str, shift: LogitShift | None = 
     fields["rescripted_from"] = {"version": old["version"], "sha256": old["sha256"]}
     if shift is not None:
         fields["postprocess"] = {**fields.get("postprocess", {}), "logit_shift": _shift_card(shift)}
+    if end_segment is not None:
+        fields["postprocess"] = {**fields.get("postprocess", {}), "end_segment": _end_card(end_segment)}
     card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
     print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
     print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
@@ -216,6 +223,13 @@ def main(argv: list[str] | None = None) -> None:
         "(chosen on validation by bench/postprocess.py); 'none' for no shift; default: none for a checkpoint, the card's "
         "for exported weights",
     )
+    parser.add_argument(
+        "--end-segment",
+        default=None,
+        help="classes whose graspable part is drawn as one end segment after the smoothing, NAME,... such as knife "
+        "(chosen on validation by bench/postprocess.py); 'none' for no class; default: none for a checkpoint, the card's "
+        "for exported weights",
+    )
     args = parser.parse_args(argv)
     try:
         smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
@@ -225,8 +239,12 @@ def main(argv: list[str] | None = None) -> None:
         shift = None if args.logit_shift is None else LogitShift.parse("" if args.logit_shift == "none" else args.logit_shift)
     except ValueError as exc:
         parser.error(f"--logit-shift {args.logit_shift!r}: {exc}; give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
+    try:  # None: not given; no classes: "none"
+        end = None if args.end_segment is None else EndSegment.parse("" if args.end_segment == "none" else args.end_segment)
+    except ValueError as exc:
+        parser.error(f"--end-segment {args.end_segment!r}: {exc}; give class names such as knife, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift)
+        rescript(args.checkpoint, args.out, args.version, shift, end)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -257,6 +275,8 @@ def main(argv: list[str] | None = None) -> None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}
     if shift is not None and shift.offsets:
         fields.setdefault("postprocess", {})["logit_shift"] = _shift_card(shift)
+    if end is not None and end.classes:
+        fields.setdefault("postprocess", {})["end_segment"] = _end_card(end)
     if "averaged_epochs" in state:
         # graspseg-average: the weights are the mean of these epochs, best_val_gmiou the mean's own score.
         fields["training"]["averaged_epochs"] = state["averaged_epochs"]

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from model.card import ModelCard
+from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
@@ -49,6 +50,8 @@ class Segmentation:
     smoothing: MeshSmoothing | None = None
     # the class's offset added to the graspable logit before the smoothing (model.threshold)
     logit_shift: float = 0.0
+    # whether the graspable part was drawn as one end segment (model.geometry.end_segment)
+    end_segment: bool = False
 
 
 def graspable_probability(network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
@@ -83,6 +86,7 @@ class Segmenter:
         self.up_prior = UpPrior.from_card(recorded)
         self.smoothing = MeshSmoothing.from_card(recorded)
         self.shift = LogitShift.from_card(recorded)
+        self.end_segment = EndSegment.from_card(recorded)
 
     @classmethod
     def from_file(cls, weights: Path, forward: Callable[[Network], Network] | None = None) -> Segmenter:
@@ -90,15 +94,18 @@ class Segmenter:
         network, card = load_torchscript(weights)
         return cls(network, ModelCard.parse(card, str(weights)), None if forward is None else forward(network))
 
-    def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray) -> np.ndarray:
+    def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
-        class's logit shift, then the smoothing along its (N, k) mesh neighbours. One place, so
-        that what ``bench/`` scores is what a request gets."""
+        class's logit shift, then the smoothing along its (N, k) mesh neighbours, then the end
+        segment along its (N, 3) points. One place, so that what ``bench/`` scores is what a
+        request gets."""
         out = probabilities
         if self.shift is not None:
             out = self.shift.apply(out, class_id)
         if self.smoothing is not None:
             out = self.smoothing.apply(out, neighbours)
+        if self.end_segment is not None:
+            out = self.end_segment.apply(out, points, class_id)
         return out
 
     @torch.inference_mode()
@@ -107,8 +114,8 @@ class Segmenter:
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
         one batch, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), one forward pass each. The
-        card's logit shift and smoothing rule, if any, come last, after the pose is chosen and the
-        views averaged."""
+        card's rules (logit shift, smoothing, end segment), if any, come last, after the pose is
+        chosen and the views averaged."""
         if orientation not in ORIENTATIONS:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         maps = served_views(views)
@@ -134,7 +141,7 @@ class Segmenter:
             if views > 1:
                 extra = graspable_probability(self.forward, apply_views(frames[chosen], maps[1:]), cls, nbr)
                 prob_sampled = np.vstack([prob_sampled[None], extra]).mean(axis=0)
-        prob_sampled = self.postprocess(prob_sampled, class_id, nb.indices)
+        prob_sampled = self.postprocess(prob_sampled, class_id, nb.indices, frames[0])
         t3 = time.perf_counter()
         if len(points) <= self.points:
             # every received point is itself among the first len(points) sampled (repeats come after
@@ -159,4 +166,5 @@ class Segmenter:
             views=views,
             smoothing=self.smoothing,
             logit_shift=self.shift.offset(class_id) if self.shift else 0.0,
+            end_segment=self.end_segment is not None and self.end_segment.applies(class_id),
         )

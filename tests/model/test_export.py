@@ -99,3 +99,15 @@ def test_a_logit_shift_is_recorded_in_the_card_and_none_removes_it(random_weight
     with pytest.raises(SystemExit):
         main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--logit-shift", "cup=1"])
     assert "NAME=OFFSET pairs" in capsys.readouterr().err
+
+
+def test_end_segment_classes_are_recorded_in_the_card_and_none_removes_them(random_weights, tmp_path, capsys):
+    ended, cleared = tmp_path / "ended.pt", tmp_path / "cleared.pt"
+    main([str(random_weights), "--out", str(ended), "--version", "9.9.9", "--end-segment", "knife"])
+    card = json.loads(ended.with_suffix(".json").read_text())
+    assert card["postprocess"]["end_segment"]["classes"] == ["knife"]
+    main([str(ended), "--out", str(cleared), "--version", "9.9.10", "--end-segment", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["end_segment"]["classes"] == []
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--end-segment", "spoon"])
+    assert "class names such as knife" in capsys.readouterr().err

@@ -166,6 +166,27 @@ def test_the_cards_logit_shift_comes_before_the_smoothing_and_only_for_its_class
     np.testing.assert_allclose(other.probability, Segmenter(shipped.network, card).segment(points, 0).probability, atol=1e-6)
 
 
+def test_the_cards_end_segment_comes_after_the_smoothing_and_only_for_its_classes(shipped, knife):
+    from model.geometry.end_segment import EndSegment
+
+    points, truth = knife
+    card = shipped.card.as_dict()
+    rules = {k: v for k, v in card.get("postprocess", {}).items() if k != "end_segment"}
+    without = ModelCard.parse({**card, "postprocess": rules})
+    raw = Segmenter(shipped.network, without).segment(points, 3)
+    with_rule = ModelCard.parse({**card, "postprocess": {**rules, "end_segment": {"classes": ["knife"]}}})
+    served = Segmenter(shipped.network, with_rule)
+    answer = served.segment(points, 3)
+    assert answer.end_segment and answer.labels.sum() == raw.labels.sum()
+    np.testing.assert_array_equal(answer.labels, (answer.probability > 0.5).astype(np.uint8))
+    # the example knife has all its points sent (no resampling), so the rule on the received points is the rule served
+    np.testing.assert_array_equal(answer.labels, EndSegment(("knife",)).apply(raw.probability, points, 3) > 0.5)
+    assert object_iou(answer.labels, truth).mean > 0.85
+    other = served.segment(points, 5)  # the same cloud sent as scissors: no rule
+    assert not other.end_segment
+    np.testing.assert_allclose(other.probability, Segmenter(shipped.network, without).segment(points, 5).probability, atol=1e-6)
+
+
 def test_the_service_finds_the_pose_with_the_share_rule(shipped):
     """orientation=any passes over candidates whose graspable share is outside the class's training
     range (docs/pose.md): the rule validation chose, which also mended real knives."""

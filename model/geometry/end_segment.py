@@ -1,0 +1,74 @@
+"""A class's graspable part made one segment at one end of the object's long axis.
+
+Why: a knife's handle is always one end of the knife, but the network sometimes marks a stretch
+in the middle of a coarse or sparse knife, or bits at both ends. Keeping the network's two
+decisions (which end: the one nearer its graspable points; how much: as many points as it called
+graspable) and drawing the part as the segment of that end along the cloud's principal axis
+drops what no handle looks like. It suits only classes whose graspable part ends the object
+along its length (knives); which ones is chosen on validation by ``bench/postprocess.py`` and
+recorded in the weights card (``postprocess.end_segment.classes``); weights whose card names
+none are served without it.
+
+The principal axis, the part's side and the cut depend on distances only, so the rule gives the
+same labels in any frame, unit or yaw the cloud is sent in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from model.classes import CLASSES, resolve_class
+
+# a point the rule moves across the decision sits this far from 0.5, so that the labels stay
+# probability > 0.5 and a client's own threshold on the rounded probabilities agrees with them
+MARGIN = 1e-3
+
+
+@dataclass(frozen=True)
+class EndSegment:
+    """The classes (names) whose graspable part is drawn as one end segment."""
+
+    classes: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        names = {c.name for c in CLASSES}
+        unknown = sorted(set(self.classes) - names)
+        if unknown:
+            raise ValueError(f"end segment for unknown classes {unknown}: use {sorted(names)}")
+
+    def applies(self, class_id: int) -> bool:
+        return CLASSES[class_id].name in self.classes
+
+    def apply(self, probabilities: np.ndarray, points: np.ndarray, class_id: int) -> np.ndarray:
+        """(N,) graspable probabilities of one cloud's (N, 3) points, the part re-drawn as its end
+        segment; unchanged for other classes and where nothing is called graspable."""
+        graspable = probabilities > 0.5
+        count = int(graspable.sum())
+        if not self.applies(class_id) or count == 0 or count == len(points):
+            return probabilities
+        centred = np.asarray(points, dtype=np.float64) - points.mean(axis=0)
+        axis = np.linalg.eigh(np.cov(centred.T))[1][:, -1]
+        along = centred @ axis
+        if along[graspable].mean() > 0:  # measure from the end the part is nearer
+            along = -along
+        cut = np.partition(along, count - 1)[count - 1]
+        inside = along <= cut
+        out = np.where(inside, np.maximum(probabilities, 0.5 + MARGIN), np.minimum(probabilities, 0.5 - MARGIN))
+        return out.astype(np.asarray(probabilities).dtype)
+
+    def as_card(self) -> dict[str, list[str]]:
+        return {"classes": list(self.classes)}
+
+    @classmethod
+    def parse(cls, text: str) -> EndSegment:
+        """Classes from ``knife`` or ``knife,3`` (names or ids); ValueError names what is wrong."""
+        names = [resolve_class(item.strip()).name for item in text.split(",") if item.strip()]
+        return cls(tuple(dict.fromkeys(names)))
+
+    @classmethod
+    def from_card(cls, card: dict) -> EndSegment | None:
+        """The rule a card records, or None where it names no class."""
+        rule = (card.get("postprocess") or {}).get("end_segment")
+        return cls(tuple(rule["classes"])) if rule and rule.get("classes") else None
