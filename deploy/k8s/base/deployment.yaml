@@ -32,7 +32,7 @@ spec:
           type: RuntimeDefault
       containers:
         - name: graspseg
-          image: localhost/graspseg:1.5.0
+          image: localhost/graspseg:1.5.1
           imagePullPolicy: IfNotPresent
           ports:
             - name: http
