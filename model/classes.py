@@ -7,6 +7,7 @@ names and colours from here so that they can never drift apart.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 NUM_CLASSES = 6
@@ -71,6 +72,14 @@ def resolve_class(value: int | str) -> ObjectClass:
 def class_names() -> list[str]:
     """Names in id order."""
     return [c.name for c in CLASSES]
+
+
+def require_class_names(names: Iterable[str], rule: str) -> None:
+    """Refuse a post-processing rule (``rule``, as the message names it) for classes that do not
+    exist: a card or a command line naming one would otherwise serve nothing, silently."""
+    unknown = sorted(set(names) - set(class_names()))
+    if unknown:
+        raise ValueError(f"{rule} for unknown classes {unknown}: use {sorted(class_names())}")
 
 
 def part_id(class_id: int, graspable: int) -> int:

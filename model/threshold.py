@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import expit, logit
 
-from model.classes import CLASSES, resolve_class
+from model.classes import CLASSES, require_class_names, resolve_class
 
 
 @dataclass(frozen=True)
@@ -27,10 +27,7 @@ class LogitShift:
     offsets: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        names = {c.name for c in CLASSES}
-        unknown = sorted(set(self.offsets) - names)
-        if unknown:
-            raise ValueError(f"logit shift for unknown classes {unknown}: use {sorted(names)}")
+        require_class_names(self.offsets, "logit shift")
 
     def offset(self, class_id: int) -> float:
         return self.offsets.get(CLASSES[class_id].name, 0.0)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.classes import CLASSES, resolve_class
+from model.classes import CLASSES, require_class_names, resolve_class
 
 # a point the rule moves across the decision sits this far from 0.5, so that the labels stay
 # probability > 0.5 and a client's own threshold on the rounded probabilities agrees with them
@@ -33,10 +33,7 @@ class EndSegment:
     classes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        names = {c.name for c in CLASSES}
-        unknown = sorted(set(self.classes) - names)
-        if unknown:
-            raise ValueError(f"end segment for unknown classes {unknown}: use {sorted(names)}")
+        require_class_names(self.classes, "end segment")
 
     def applies(self, class_id: int) -> bool:
         return CLASSES[class_id].name in self.classes
