@@ -7,7 +7,7 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 # the version the exported card records: set it for a new release (make export VERSION=1.4.0)
-VERSION ?= 1.5.1
+VERSION ?= 1.6.0
 # the surface graph the card serves for mesh neighbourhoods (model.geometry.neighbourhood.GRAPHS)
 GRAPH ?= tangent
 

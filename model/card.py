@@ -2,8 +2,8 @@
 
 The card is written by ``graspseg-export`` beside the TorchScript file. The service and the
 evaluation both build their ``Segmenter`` from this object, so every setting the card records
-(neighbourhood, pose prior and its weight, logit shift, smoothing) is the one used, and a card that lacks one
-or spells it wrong is refused at start-up, not at the first request.
+(neighbourhood, upsampling, pose prior and its weight, logit shift, smoothing) is the one used,
+and a card that lacks one or spells it wrong is refused at start-up, not at the first request.
 """
 
 from __future__ import annotations
@@ -95,6 +95,9 @@ class ModelCard(BaseModel):
     points: int = Field(ge=16)
     k: int = Field(ge=1)
     neighbourhood: NeighbourhoodCard
+    # what fills a smaller upload up to ``points`` (model.geometry.resample); cards written before
+    # interpolation existed meant repeats
+    upsample: Literal["repeat", "interpolate"] = "repeat"
     pose: PoseCard | None = None
     postprocess: PostprocessCard | None = None
 

@@ -18,9 +18,11 @@ from pathlib import Path
 import torch
 
 from model.classes import CLASSES
+from model.data.dataset import TRAINING_UPSAMPLE
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
+from model.geometry.resample import UPSAMPLE_METHODS
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
 from model.threshold import LogitShift
@@ -170,12 +172,20 @@ _MEASURED = {"name", "version", "file", "classes", "points", "k", "inputs", "out
 _MEASURED |= {"export_check", "pt2_file", "pt2_sha256", "sha256", "metrics"}
 
 
-def rescript(weights: Path, out: Path, version: str, shift: LogitShift | None = None, end_segment: EndSegment | None = None) -> dict:
+def rescript(
+    weights: Path,
+    out: Path,
+    version: str,
+    shift: LogitShift | None = None,
+    end_segment: EndSegment | None = None,
+    upsample: str | None = None,
+) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
-    For a change to how the network computes, or to the card's logit shift (``shift``) or end
-    segment classes (``end_segment``, none when empty), not to what it learnt."""
+    For a change to how the network computes, or to the card's logit shift (``shift``), end
+    segment classes (``end_segment``, none when empty) or upsampling (``upsample``), not to what
+    it learnt."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
@@ -185,6 +195,8 @@ def rescript(weights: Path, out: Path, version: str, shift: LogitShift | None = 
         fields["postprocess"] = {**fields.get("postprocess", {}), "logit_shift": _shift_card(shift)}
     if end_segment is not None:
         fields["postprocess"] = {**fields.get("postprocess", {}), "end_segment": _end_card(end_segment)}
+    if upsample is not None:
+        fields["upsample"] = upsample
     card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
     print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
     print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
@@ -230,6 +242,13 @@ def main(argv: list[str] | None = None) -> None:
         "(chosen on validation by bench/postprocess.py); 'none' for no class; default: none for a checkpoint, the card's "
         "for exported weights",
     )
+    parser.add_argument(
+        "--upsample",
+        choices=UPSAMPLE_METHODS,
+        default=None,
+        help="what fills an upload of fewer points than the network's up to its count (model.geometry.resample); "
+        f"default: {TRAINING_UPSAMPLE!r}, as the training data set does, for a checkpoint, the card's for exported weights",
+    )
     args = parser.parse_args(argv)
     try:
         smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
@@ -244,7 +263,7 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as exc:
         parser.error(f"--end-segment {args.end_segment!r}: {exc}; give class names such as knife, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift, end)
+        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -268,6 +287,7 @@ def main(argv: list[str] | None = None) -> None:
             "best_val_gmiou": round(state["best"], 2),
             "checkpoint": str(args.checkpoint),
         },
+        "upsample": args.upsample or TRAINING_UPSAMPLE,
         "dataset_seed": config["dataset_seed"],
         "pose": pose_prior(args.data, config["dataset_seed"]),
     }

@@ -22,7 +22,7 @@ from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames
-from model.geometry.resample import nearest_sampled, resample_indices
+from model.geometry.resample import nearest_sampled, resample
 from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import apply_views, served_views
 from model.network.dgcnn import class_part_scores
@@ -82,6 +82,7 @@ class Segmenter:
         self.method = card.neighbourhood.method
         self.alpha = card.neighbourhood.alpha
         self.graph = card.neighbourhood.graph
+        self.upsample = card.upsample
         recorded = card.as_dict()  # the rules read their own sections, as the card checked them
         self.up_prior = UpPrior.from_card(recorded)
         self.smoothing = MeshSmoothing.from_card(recorded)
@@ -120,8 +121,7 @@ class Segmenter:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         maps = served_views(views)
         t0 = time.perf_counter()
-        idx = resample_indices(len(points), self.points)
-        sampled = points[idx]
+        sampled, _ = resample(points, self.points, self.upsample)
         unit, _, _ = normalize_points(sampled, np.float64)  # float32 only once in the network frame
         if orientation == "up":
             frames, ups = apply_views(to_network_frame(unit), maps), np.array([[0.0, 0.0, 1.0]])
@@ -144,9 +144,9 @@ class Segmenter:
         prob_sampled = self.postprocess(prob_sampled, class_id, nb.indices, frames[0])
         t3 = time.perf_counter()
         if len(points) <= self.points:
-            # every received point is itself among the first len(points) sampled (repeats come after
-            # them): a nearest-point search would tie it with its own repeats and break the tie by
-            # the k-d tree's layout, which depends on the frame the cloud was sent in
+            # every received point is itself among the first len(points) sampled (the fill comes
+            # after them): a nearest-point search would tie it with its own repeats and break the
+            # tie by the k-d tree's layout, which depends on the frame the cloud was sent in
             prob = prob_sampled[: len(points)]
         else:
             prob = prob_sampled[nearest_sampled(points, sampled)]

@@ -28,7 +28,14 @@ def _one(args: tuple[np.ndarray, int, str, str]) -> np.ndarray:
 
 
 # the modules whose code decides a cached cloud's points, labels or neighbours
-CACHED_CODE = ("data/dataset.py", "data/augment.py", "data/protocols.py", "geometry/neighbourhood.py", "geometry/surface_graph.py")
+CACHED_CODE = (
+    "data/dataset.py",
+    "data/augment.py",
+    "data/protocols.py",
+    "geometry/neighbourhood.py",
+    "geometry/resample.py",
+    "geometry/surface_graph.py",
+)
 
 
 @cache

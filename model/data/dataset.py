@@ -20,7 +20,7 @@ from model.classes import CLASSES, NUM_CLASSES
 from model.data import augment, protocols
 from model.data.generate import POINTS_PER_SHAPE, build_parts, combine, sample_shape
 from model.geometry.normalize import normalize_points
-from model.geometry.resample import resample_indices
+from model.geometry.resample import resample
 
 SPLITS = ("train", "val", "test")
 SPLIT_FRACTIONS = (0.70, 0.15, 0.15)
@@ -28,6 +28,8 @@ VARIANTS = ("noise_0.01", "noise_0.02", "uneven_density", "partial_view", "so3")
 DENSE_SAMPLES = 8192
 # clouds as clients send them (model.data.protocols), for training; resampled as the service does
 SENSOR_KINDS = ("single_view", "sparse", "voxel", "voxel_view", "sparse_view", "voxel_band")
+# what fills a sensor cloud up to 2,048 points in training; the export writes it into the card
+TRAINING_UPSAMPLE = "interpolate"
 OUTLIER_SHARE = 0.01  # at most this share of a single view's points are stray returns
 VIEW_KINDS = ("single_view", "voxel_view", "sparse_view")  # the kinds one camera sees, stray returns and all
 
@@ -186,15 +188,15 @@ def with_outliers(points: np.ndarray, labels: np.ndarray, rng: np.random.Generat
 
 def sensor_cloud(kind: str, dense: np.ndarray, dense_labels: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A client protocol's cloud (``model.data.protocols``) made from a dense surface sample, then
-    resampled to the network's count and normalised exactly as the service does, so training sees
-    the repeated points of a sparse upload as the network is served them."""
+    filled up to the network's count and normalised as the service does for weights whose card
+    says ``upsample: interpolate``, so training sees a sparse upload as the network is served it."""
     cloud = protocols.client_cloud(kind, dense, dense_labels, rng)
     points, labels = cloud.points, cloud.labels
     if kind in VIEW_KINDS:
         points, labels = with_outliers(points, labels, rng)
-    keep = resample_indices(len(points), POINTS_PER_SHAPE)
-    unit, _, _ = normalize_points(points[keep])
-    return unit, labels[keep]
+    sampled, source = resample(points, POINTS_PER_SHAPE, TRAINING_UPSAMPLE)
+    unit, _, _ = normalize_points(sampled)
+    return unit, labels[source]
 
 
 def dense_sample(class_id: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

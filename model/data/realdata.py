@@ -53,8 +53,9 @@ def iter_objects(root: Path = DEFAULT_ROOT):
 
 
 def realdata_split(root: Path = DEFAULT_ROOT, points: int = 2048, axis: int = UP_AXIS) -> Split | None:
-    """The real objects as a split like the synthetic ones: ``points`` per object (the service's
-    resampling), z-up by ``axis``, in the unit sphere. ``None`` when the folder is absent."""
+    """The real objects as a split like the synthetic ones: ``points`` per object (a subset, or
+    the object filled up by repeats: the same clouds for every network compared), z-up by
+    ``axis``, in the unit sphere. ``None`` when the folder is absent."""
     clouds, labels, class_ids = [], [], []
     for name, pts, lab in iter_objects(root):
         idx = resample_indices(len(pts), points)

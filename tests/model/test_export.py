@@ -111,3 +111,14 @@ def test_end_segment_classes_are_recorded_in_the_card_and_none_removes_them(rand
     with pytest.raises(SystemExit):
         main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--end-segment", "spoon"])
     assert "class names such as knife" in capsys.readouterr().err
+
+
+def test_the_upsampling_is_recorded_in_the_card_and_kept_when_not_given(random_weights, tmp_path, capsys):
+    interpolating, kept = tmp_path / "interpolating.pt", tmp_path / "kept.pt"
+    main([str(random_weights), "--out", str(interpolating), "--version", "9.9.9", "--upsample", "interpolate"])
+    assert json.loads(interpolating.with_suffix(".json").read_text())["upsample"] == "interpolate"
+    main([str(interpolating), "--out", str(kept), "--version", "9.9.10"])
+    assert json.loads(kept.with_suffix(".json").read_text())["upsample"] == "interpolate"
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--upsample", "nearest"])
+    assert "invalid choice" in capsys.readouterr().err

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from model.card import ModelCard
+from model.card import CardError, ModelCard
 from model.inference import Segmenter
 from model.io.pointcloud import read_labels, read_point_cloud
 from model.metrics import object_iou
@@ -122,6 +122,22 @@ def test_a_changed_card_value_changes_what_is_served(shipped, mug):
     changed = Segmenter(shipped.network, graph).segment(mug[0], 4).probability
     assert not np.array_equal(changed, shipped.segment(mug[0], 4).probability)
     assert ModelCard.parse({**shipped.card.as_dict(), "neighbourhood": {"method": "mesh"}}).neighbourhood.graph == "delaunay"
+
+
+def test_the_cards_upsampling_fills_a_small_upload_and_answers_its_own_points(shipped, mug):
+    """A 400-point upload is filled to 2,048 as the card says; every point gets its own answer,
+    and a card written before ``upsample`` existed meant repeats."""
+    points = mug[0][:: len(mug[0]) // 400][:400]
+    recorded = {key: value for key, value in shipped.card.as_dict().items() if key != "upsample"}
+    assert ModelCard.parse(recorded).upsample == "repeat"
+    answers = {}
+    for method in ("repeat", "interpolate"):
+        answer = Segmenter(shipped.network, ModelCard.parse({**recorded, "upsample": method})).segment(points, 4)
+        assert answer.labels.shape == (400,) and answer.probability.shape == (400,)
+        answers[method] = answer.probability
+    assert not np.allclose(answers["repeat"], answers["interpolate"], atol=1e-3)
+    with pytest.raises(CardError, match="upsample"):
+        ModelCard.parse({**recorded, "upsample": "nearest"})
 
 
 def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
