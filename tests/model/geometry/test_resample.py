@@ -77,3 +77,13 @@ def test_canonical_yaw_removes_any_rotation_about_z(rng):
         assert np.abs(to_network_frame(turned) - base).max() < 1e-4
     r = canonical_yaw(shape.points)
     assert np.allclose(r @ r.T, np.eye(3)) and np.isclose(np.linalg.det(r), 1.0) and np.allclose(r[2], [0, 0, 1])
+
+
+def test_a_tie_group_larger_than_the_query_pool_is_widened_to_the_lowest_indices():
+    """A point with more equally distant neighbours than the k-d tree query returns (a centre and
+    40 points on a circle round it): the neighbours are still the lowest indices, in any frame."""
+    turns = np.linspace(0.0, 2 * np.pi, 40, endpoint=False)
+    circle = np.vstack([np.column_stack([np.cos(turns), np.sin(turns), np.zeros(40)]), [[0.0, 0.0, 0.0]]])
+    assert list(nearest_neighbours(circle, 8, np.array([40]))[0]) == list(range(8))
+    yaw = np.array([[np.cos(0.3), -np.sin(0.3), 0.0], [np.sin(0.3), np.cos(0.3), 0.0], [0.0, 0.0, 1.0]])
+    assert list(nearest_neighbours(circle @ yaw.T * 1000 + 7, 8, np.array([40]))[0]) == list(range(8))
