@@ -18,7 +18,7 @@ from pathlib import Path
 import torch
 
 from model.classes import CLASSES
-from model.data.dataset import TRAINING_UPSAMPLE
+from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_split
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
@@ -105,8 +105,6 @@ def export(
 def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
     """The card's up-axis prior for ``orientation=any``, counted on the training split the
     network was trained on (model.geometry.pose.up_rank_counts)."""
-    from model.data.dataset import graspable_share_table, load_split
-
     path = data_dir / "train.npz"
     if not path.exists():
         raise SystemExit(f"no training split at {path}: run `graspseg-dataset --out {data_dir}` first")

@@ -15,7 +15,7 @@ import numpy as np
 from model.classes import resolve_class
 from model.data.dataset import Split
 from model.geometry.normalize import normalize_points
-from model.geometry.resample import resample_indices
+from model.geometry.resample import resample
 
 DEFAULT_ROOT = Path(__file__).resolve().parents[3] / "shared" / "realdata"
 FILES = {"mug": "mug_point_cloud_models_and_grasp_affordance.uint8.npz", "knife": "knife_point_cloud_models_and_grasp_affordance.uint8.npz"}
@@ -58,10 +58,10 @@ def realdata_split(root: Path = DEFAULT_ROOT, points: int = 2048, axis: int = UP
     ``axis``, in the unit sphere. ``None`` when the folder is absent."""
     clouds, labels, class_ids = [], [], []
     for name, pts, lab in iter_objects(root):
-        idx = resample_indices(len(pts), points)
-        unit, _, _ = normalize_points(up_axis(pts, axis)[idx])
+        sampled, source = resample(up_axis(pts, axis), points, "repeat")
+        unit, _, _ = normalize_points(sampled)
         clouds.append(unit.astype(np.float32))
-        labels.append(lab[idx])
+        labels.append(lab[source])
         class_ids.append(resolve_class(name).id)
     if not clouds:
         return None
