@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 
 from model.geometry.normalize import normalize_points
-from model.geometry.resample import INTERPOLATE_NEIGHBOURS, INTERPOLATE_REACH, nearest_neighbours, nearest_sampled, resample, resample_indices
+from model.geometry.resample import (
+    INTERPOLATE_NEIGHBOURS,
+    INTERPOLATE_REACH,
+    nearest_neighbours,
+    nearest_sampled,
+    resample,
+    resample_indices,
+)
 
 
 def test_resample_counts_and_determinism():
