@@ -8,11 +8,11 @@ and a card that lacks one or spells it wrong is refused at start-up, not at the 
 
 from __future__ import annotations
 
-from typing import Literal
-
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from model.geometry.end_segment import EndSegment
+from model.geometry.neighbourhood import Graph, Method
+from model.geometry.resample import Upsample
 from model.threshold import LogitShift
 
 
@@ -23,11 +23,11 @@ class CardError(ValueError):
 class NeighbourhoodCard(BaseModel):
     model_config = ConfigDict(extra="allow")
 
-    method: Literal["knn", "mesh"]
+    method: Method
     alpha: float = Field(2.0, gt=0)
     # how "mesh" builds its surface graph (model.geometry.neighbourhood); cards written before
     # the tangent-plane graph existed meant the 3-D Delaunay one
-    graph: Literal["delaunay", "tangent"] = "delaunay"
+    graph: Graph = "delaunay"
 
 
 class PoseCard(BaseModel):
@@ -97,7 +97,7 @@ class ModelCard(BaseModel):
     neighbourhood: NeighbourhoodCard
     # what fills a smaller upload up to ``points`` (model.geometry.resample); cards written before
     # interpolation existed meant repeats
-    upsample: Literal["repeat", "interpolate"] = "repeat"
+    upsample: Upsample = "repeat"
     pose: PoseCard | None = None
     postprocess: PostprocessCard | None = None
 

@@ -12,6 +12,7 @@ what each costs and scores, is measured in ``docs/neighbourhoods.md``."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 import scipy.sparse as sp
@@ -19,8 +20,10 @@ from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from model.geometry.surface_graph import plane_normals, ring_order, tangent_delaunay
 
-METHODS = ("knn", "mesh")
-GRAPHS = ("delaunay", "tangent")  # how "mesh" builds its surface graph
+Method = Literal["knn", "mesh"]
+Graph = Literal["delaunay", "tangent"]  # how "mesh" builds its surface graph
+METHODS: tuple[str, ...] = get_args(Method)
+GRAPHS: tuple[str, ...] = get_args(Graph)
 SPACING_NEIGHBOURS = 8
 MAX_RINGS = 4
 TANGENT_CANDIDATES = 16

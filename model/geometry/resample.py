@@ -14,11 +14,14 @@ surface the upload samples, as a denser scan's would. The weights card says whic
 
 from __future__ import annotations
 
+from typing import Literal, get_args
+
 import numpy as np
 from scipy.spatial import cKDTree
 
 RESAMPLE_SEED = 20_480
-UPSAMPLE_METHODS = ("repeat", "interpolate")
+Upsample = Literal["repeat", "interpolate"]
+UPSAMPLE_METHODS: tuple[str, ...] = get_args(Upsample)
 # an interpolated point lies between its source point and one of the source's nearest neighbours,
 # at most half-way, so that it is nearer the point it was drawn from and takes that point's label
 INTERPOLATE_NEIGHBOURS = 8
