@@ -1,19 +1,15 @@
-"""A release's settings written outside the card (the Makefile's export defaults, the deploy
-image tags) agree with the shipped card, so `make export` rebuilds what is served and a
-deployment pulls the image of the weights it documents."""
+"""The Makefile's export defaults agree with the shipped card, so `make export` rebuilds what is
+served (the deploy image tags are held to the card in tests/deploy)."""
 
 import json
 import re
 from pathlib import Path
-
-import pytest
 
 from model.geometry.end_segment import EndSegment
 from model.threshold import LogitShift
 
 ROOT = Path(__file__).resolve().parent.parent
 CARD = json.loads((ROOT / "weights" / "graspseg_dgcnn.json").read_text())
-DEPLOY_IMAGES = ["deploy/k8s/base/deployment.yaml", "deploy/k8s/batch/job.yaml", "deploy/k8s/overlays/example/kustomization.yaml"]
 
 
 def makefile_default(name: str) -> str:
@@ -32,9 +28,3 @@ def test_make_export_serves_the_shipped_logit_shift():
 
 def test_make_export_serves_the_shipped_end_segment():
     assert EndSegment.parse(makefile_default("END_SEGMENT")) == EndSegment.from_card(CARD)
-
-
-@pytest.mark.parametrize("manifest", DEPLOY_IMAGES)
-def test_the_deploy_manifests_pull_the_shipped_version(manifest: str):
-    tags = re.findall(r"(?:graspseg:|newTag: )(\S+)", (ROOT / manifest).read_text())
-    assert tags and set(tags) == {CARD["version"]}

@@ -69,6 +69,8 @@ def test_the_overlay_changes_only_what_the_base_has():
     overlay = yaml.safe_load((K8S / "overlays" / "example" / "kustomization.yaml").read_text())
     image = container("Deployment")["image"].split(":")[0]
     assert [i["name"] for i in overlay["images"]] == [image]
+    card = json.loads((ROOT / "weights" / "graspseg_dgcnn.json").read_text())
+    assert [i["newTag"] for i in overlay["images"]] == [card["version"]]  # the shipped model's image
     assert [r["name"] for r in overlay["replicas"]] == [by_kind("Deployment")["metadata"]["name"]]
     merged = [g["name"] for g in overlay["configMapGenerator"] if g.get("behavior") == "merge"]
     assert merged == [by_kind("ConfigMap")["metadata"]["name"]]
