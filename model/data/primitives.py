@@ -7,6 +7,7 @@ polygon triangulator for its caps, while a tube needs neither.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,12 +105,23 @@ def tube(
     return mesh
 
 
+def power(base: np.ndarray, exponent: float) -> np.ndarray:
+    """``base ** exponent`` through the C library's pow, element by element, so that the same
+    seed builds the same object on every x86 CPU. numpy's AVX-512 code rounds about one power in
+    twenty otherwise than its AVX2 code (which calls the C library), and a last-bit difference in
+    an outline can flip a shapely union or a triangulation: with ``**``, 6 of the 30 test scissors
+    (38 of the 840 training ones) were other clouds on an AVX-512 CPU than on an AVX2 one."""
+    values = np.asarray(base, dtype=np.float64)
+    out = np.fromiter((math.pow(v, exponent) for v in values.ravel()), dtype=np.float64, count=values.size)
+    return out.reshape(values.shape)
+
+
 def superellipse(width: float, height: float, exponent: float, n: int = 64) -> np.ndarray:
     """Closed 2-D outline between an ellipse (exponent 2) and a rounded rectangle (large)."""
     t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
     c, s = np.cos(t), np.sin(t)
-    x = 0.5 * width * np.sign(c) * np.abs(c) ** (2.0 / exponent)
-    y = 0.5 * height * np.sign(s) * np.abs(s) ** (2.0 / exponent)
+    x = 0.5 * width * np.sign(c) * power(np.abs(c), 2.0 / exponent)
+    y = 0.5 * height * np.sign(s) * power(np.abs(s), 2.0 / exponent)
     return np.stack([x, y], axis=1)
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from model.data.primitives import Part, extrude, superellipse
+from model.data.primitives import Part, extrude, power, superellipse
 
 TIPS = ("chef", "drop", "santoku", "cleaver", "bread", "dagger", "round")
 # style: (blade length, blade width, tips, handle length as a share of the blade, guards)
@@ -46,27 +46,27 @@ def _blade_outline(p: dict) -> np.ndarray:
     tip = p["tip"]
     if tip == "chef":
         spine = np.full_like(u, 0.35 * width)
-        edge = -0.65 * width * np.sqrt(np.clip(1.0 - u**3, 0.0, 1.0))
+        edge = -0.65 * width * np.sqrt(np.clip(1.0 - power(u, 3), 0.0, 1.0))
     elif tip == "drop":
         spine = 0.35 * width - 0.4 * width * np.clip((u - 0.7) / 0.3, 0, 1) ** 2
-        edge = -0.65 * width * np.sqrt(np.clip(1.0 - u**4, 0.0, 1.0))
+        edge = -0.65 * width * np.sqrt(np.clip(1.0 - power(u, 4), 0.0, 1.0))
     elif tip == "santoku":
-        spine = 0.35 * width * np.sqrt(np.clip(1.0 - u**4, 0.0, 1.0)) - 0.3 * width * u**6
+        spine = 0.35 * width * np.sqrt(np.clip(1.0 - power(u, 4), 0.0, 1.0)) - 0.3 * width * power(u, 6)
         edge = np.full_like(u, -0.65 * width)
         edge[-1] = spine[-1]
     elif tip == "cleaver":
         spine = np.full_like(u, 0.3 * width)
         edge = np.full_like(u, -0.7 * width)
     elif tip == "dagger":  # symmetric, double-edged, tapering straight to the point
-        half = 0.5 * width * (1.0 - u) ** 0.9 + 1e-4
+        half = 0.5 * width * power(1.0 - u, 0.9) + 1e-4
         spine, edge = half, -half
     elif tip == "round":  # a butter knife: parallel edges ending in a round end
         end = np.sqrt(np.clip(1.0 - np.clip((u - 0.8) / 0.2, 0, 1) ** 2, 0.0, 1.0))
         spine, edge = 0.5 * width * end + 1e-4, -0.5 * width * end - 1e-4
     else:
         spine = np.full_like(u, 0.4 * width)
-        edge = -0.4 * width * np.sqrt(np.clip(1.0 - u**8, 0.0, 1.0)) - 0.2 * width
-        spine = np.minimum(spine, 0.4 * width * np.sqrt(np.clip(1.0 - u**8, 0.0, 1.0)) + 0.05 * width)
+        edge = -0.4 * width * np.sqrt(np.clip(1.0 - power(u, 8), 0.0, 1.0)) - 0.2 * width
+        spine = np.minimum(spine, 0.4 * width * np.sqrt(np.clip(1.0 - power(u, 8), 0.0, 1.0)) + 0.05 * width)
     top = np.stack([x, spine], axis=1)
     bottom = np.stack([x, edge], axis=1)[::-1]
     return np.vstack([top, bottom[1:]])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from model.data.primitives import Part, revolve, tube
+from model.data.primitives import Part, power, revolve, tube
 
 PROFILES = ("straight", "conical", "barrel", "tulip")
 HANDLES = ("c", "d", "ear", "angular")
@@ -74,8 +74,8 @@ def build(rng: np.random.Generator) -> tuple[list[Part], dict]:
     theta = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 28)
     exponent = {"c": 2.0, "d": 5.0, "ear": 1.6, "angular": 12.0}[p["handle_shape"]]
     c, s = np.cos(theta), np.sin(theta)
-    reach = p["handle_reach"] * np.abs(c) ** (2.0 / exponent)
-    z = zc + 0.5 * span * np.sign(s) * np.abs(s) ** (2.0 / exponent)
+    reach = p["handle_reach"] * power(np.abs(c), 2.0 / exponent)
+    z = zc + 0.5 * span * np.sign(s) * power(np.abs(s), 2.0 / exponent)
     x = _wall_radius(z, p) - 0.5 * wall + reach
     path = np.stack([x, np.zeros_like(x), z], axis=1)
     handle = tube(path, p["handle_radius"], sides=12, aspect=p["handle_flatten"])

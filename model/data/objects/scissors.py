@@ -12,7 +12,7 @@ import numpy as np
 from shapely.affinity import rotate as rotate2d
 from shapely.geometry import Polygon
 
-from model.data.primitives import Part, extrude_polygon, superellipse
+from model.data.primitives import Part, extrude_polygon, power, superellipse
 
 
 def _blade(p: dict, sign: float) -> Polygon:
@@ -20,7 +20,7 @@ def _blade(p: dict, sign: float) -> Polygon:
     x = np.linspace(-0.008, length, 20)
     u = np.clip(x / length, 0.0, 1.0)
     tip = 0.15 if p["tip"] == "blunt" else 0.0
-    half = width * (1.0 - (1.0 - tip) * u**1.5)
+    half = width * (1.0 - (1.0 - tip) * power(u, 1.5))
     top = np.stack([x, sign * 0.1 * half], axis=1)
     bottom = np.stack([x, -sign * half], axis=1)[::-1]
     return Polygon(np.vstack([top, bottom])).buffer(0)

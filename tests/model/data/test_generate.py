@@ -1,9 +1,16 @@
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
 
 from model.classes import CLASSES
 from model.data.generate import build_parts, combine, sample_shape
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.mark.parametrize("class_id", range(6))
@@ -137,3 +144,28 @@ def test_every_sub_type_builds_a_joined_outer_surface_with_both_parts(name):
         assert set(np.unique(shape.labels)) == {0, 1}, (name, style)
         assert 0.01 < shape.labels.mean() < 0.9, (name, style, shape.labels.mean())
         assert 0.04 < combine(build_parts(cls, seed)[0]).mesh.extents.max() < 0.4
+
+
+def _avx512_dispatch() -> bool:
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    return bool(__cpu_features__.get("AVX512_SKX"))
+
+
+# seeds whose clouds differed with numpy's AVX-512 code on and off before model.data.primitives.power
+CPU_SENSITIVE = [(5, 50224), (5, 50108), (5, 50047), (1, 10028), (1, 10123)]
+
+
+@pytest.mark.skipif(not _avx512_dispatch(), reason="numpy has no AVX-512 code to switch off on this CPU")
+def test_a_seed_builds_the_same_cloud_without_numpys_avx512_code(tmp_path):
+    """The data set, and every figure measured on it, must not depend on the CPU's vector units."""
+    script = (
+        "import sys, numpy as np\n"
+        "from model.data.generate import sample_shape\n"
+        f"np.save(sys.argv[1], np.stack([sample_shape(c, s).points for c, s in {CPU_SENSITIVE!r}]))\n"
+    )
+    out = tmp_path / "clouds.npy"
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SKX"}
+    subprocess.run([sys.executable, "-c", script, str(out)], env=env, check=True, cwd=ROOT)
+    here = np.stack([sample_shape(c, s).points for c, s in CPU_SENSITIVE])
+    assert np.array_equal(np.load(out), here)
