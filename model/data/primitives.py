@@ -107,10 +107,10 @@ def tube(
 
 def power(base: np.ndarray, exponent: float) -> np.ndarray:
     """``base ** exponent`` through the C library's pow, element by element, so that the same
-    seed builds the same object on every x86 CPU. numpy's AVX-512 code rounds about one power in
-    twenty otherwise than its AVX2 code (which calls the C library), and a last-bit difference in
-    an outline can flip a shapely union or a triangulation: with ``**``, 6 of the 30 test scissors
-    (38 of the 840 training ones) were other clouds on an AVX-512 CPU than on an AVX2 one."""
+    seed builds the same object on every x86 CPU. numpy's AVX-512 code rounds some powers
+    otherwise than its AVX2 code (which calls the C library), and a last-bit difference in an
+    outline can flip a shapely union or a triangulation: with ``**``, the same seeds gave other
+    scissors and eyeglasses on the two (tests/model/data/test_generate.py keeps such seeds)."""
     values = np.asarray(base, dtype=np.float64)
     out = np.fromiter((math.pow(v, exponent) for v in values.ravel()), dtype=np.float64, count=values.size)
     return out.reshape(values.shape)

@@ -1,7 +1,6 @@
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,8 +8,6 @@ import trimesh
 
 from model.classes import CLASSES
 from model.data.generate import build_parts, combine, sample_shape
-
-ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.mark.parametrize("class_id", range(6))
@@ -166,6 +163,6 @@ def test_a_seed_builds_the_same_cloud_without_numpys_avx512_code(tmp_path):
     )
     out = tmp_path / "clouds.npy"
     env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SKX"}
-    subprocess.run([sys.executable, "-c", script, str(out)], env=env, check=True, cwd=ROOT)
+    subprocess.run([sys.executable, "-c", script, str(out)], env=env, check=True)
     here = np.stack([sample_shape(c, s).points for c, s in CPU_SENSITIVE])
     assert np.array_equal(np.load(out), here)
