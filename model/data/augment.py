@@ -80,6 +80,21 @@ def frame_yaw(points: np.ndarray, rng: np.random.Generator, max_deg: float) -> n
     return (np.asarray(points) @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T).astype(np.float32)
 
 
+def frame_flip(points: np.ndarray, rng: np.random.Generator, p: float) -> np.ndarray:
+    """Reverse the long axis of a cloud already in the network frame with probability ``p``.
+
+    The canonical yaw (``model.geometry.normalize.canonical_yaw``) signs the long axis by the
+    cloud's third moment, so most knives' handles fall at -x, and the network learns that side
+    as well as the handle's shape: on the real knives of ``../shared/realdata`` sent as voxel
+    maps, those whose handle falls at +x get the wrong end far more often than the rest. A flip
+    leaves the network the shape alone to tell the handle by. A reflection keeps every distance,
+    so the cached neighbourhoods stay valid. E30 in ``docs/experiments.md`` fine-tuned with 0.5.
+    """
+    if p <= 0.0 or rng.random() >= p:
+        return np.asarray(points, dtype=np.float32)
+    return (np.asarray(points) * np.array([-1.0, 1.0, 1.0])).astype(np.float32)
+
+
 def augment(points: np.ndarray, rng: np.random.Generator, config: dict) -> np.ndarray:
     """The training augmentation named by a config block (see ``configs/``)."""
     out = points

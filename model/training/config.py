@@ -129,6 +129,7 @@ AUGMENTATION: dict[str, tuple[bool, Check]] = {
     "rotation": (False, _one_of(*ROTATIONS)),
     "tilt_deg": (False, _number(0.0)),
     "frame_yaw_deg": (False, _number(0.0)),
+    "frame_flip": (False, lambda v: None if _number(0.0)(v) is None and v <= 1 else "a probability in [0, 1]"),
     "scale_translate": (False, _of_type(bool, "true or false")),
     "scale_range": (False, _range(0.0, above=True)),
     "shift": (False, _number(0.0)),

@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from model.classes import resolve_class
-from model.data.augment import augment, frame_yaw
+from model.data.augment import augment, frame_flip, frame_yaw
 from model.data.cache import CachedClouds, CachedSubsets
 from model.data.dataset import Split
 from model.geometry.normalize import to_network_frame
@@ -64,6 +64,8 @@ def batches(
             framed = to_network_frame(p)
             if augmentation and augmentation.get("frame_yaw_deg", 0.0) > 0:
                 framed = frame_yaw(framed, rng, augmentation["frame_yaw_deg"])
+            if augmentation and augmentation.get("frame_flip", 0.0) > 0:
+                framed = frame_flip(framed, rng, augmentation["frame_flip"])
             pts.append(framed)
             nbr.append(n.astype(np.int64))
             lab.append(y)

@@ -84,3 +84,17 @@ def test_frame_yaw_turns_about_up_within_the_range(rng):
         a, b = pts[0, :2], out[0, :2]
         angles.append(np.degrees(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b)))
     assert -20.0 <= min(angles) < -17.0 and 17.0 < max(angles) <= 20.0
+
+
+def test_frame_flip_reverses_the_long_axis_about_as_often_as_asked(rng):
+    from scipy.spatial.distance import pdist
+
+    pts = sample_shape(3, 0).points[:200].astype(np.float32)
+    flipped = 0
+    for _ in range(400):
+        out = augment.frame_flip(pts, rng, 0.25)
+        assert np.allclose(pdist(out), pdist(pts), atol=1e-5)
+        assert np.array_equal(out[:, 1:], pts[:, 1:])
+        flipped += bool(np.array_equal(out[:, 0], -pts[:, 0]))
+    assert 70 < flipped < 130
+    assert np.array_equal(augment.frame_flip(pts, rng, 0.0), pts)

@@ -31,6 +31,7 @@ def test_a_good_config_loads(tmp_path):
     [
         (("jitter = 0.01", "jitter = [0.01, 0.0]"), "augmentation.jitter = [0.01, 0.0] must be"),
         (("jitter = 0.01", "jiter = 0.01"), "augmentation.jiter is not a setting"),
+        (("jitter = 0.01", "jitter = 0.01\nframe_flip = 1.5"), "augmentation.frame_flip = 1.5 must be a probability in [0, 1]"),
         (('rotation = "so3"', 'rotation = "z"'), "augmentation.rotation = 'z' must be one of ['up', 'so3']"),
         (('neighbourhood = "mesh"', 'neighbourhood = "ball"'), "neighbourhood = 'ball' must be one of ['knn', 'mesh']"),
         (('neighbourhood = "mesh"', 'neighbourhood = "mesh"\ngraph = "ball"'), "graph = 'ball' must be one of ['delaunay', 'tangent']"),

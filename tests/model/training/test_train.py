@@ -75,6 +75,24 @@ def test_frame_yaw_is_drawn_only_when_the_config_asks(tmp_path):
     assert torch.allclose(turned[0, :2].norm(dim=0), first(plain)[0, :2].norm(dim=0), atol=1e-5)
 
 
+def test_frame_flip_is_applied_after_the_canonical_frame(tmp_path):
+    build_dataset(tmp_path, seed=0, per_class=7, variants=False)
+    split = load_split(tmp_path / "train.npz")
+    cache = cached_subsets(split, "train", 64, 1, 20, "mesh", tmp_path / "cache")
+    plain = {"rotation": "up", "jitter": 0.0}
+
+    def first(augmentation):
+        return next(batches(split, cache, 8, np.random.default_rng(5), augmentation, shuffle=False))[0]
+
+    assert torch.equal(first(plain), first({**plain, "frame_flip": 0.0}))
+    # the first cloud (whose augmentation drew the same numbers) reversed along the network
+    # frame's x: the canonical frame signs x by the third moment, so a flip before the frame
+    # would have been undone
+    reversed_, kept = first({**plain, "frame_flip": 1.0})[0], first(plain)[0]
+    assert torch.equal(reversed_[0], -kept[0])
+    assert torch.equal(reversed_[1:], kept[1:])
+
+
 def test_training_command_writes_checkpoints_log_and_resumes(tmp_path, capsys):
     build_dataset(tmp_path / "data", seed=0, per_class=7, variants=False)
     cfg_path = tmp_path / "tiny.toml"
