@@ -57,38 +57,34 @@ def test_a_few_steps_lower_the_loss(tmp_path):
     assert np.mean(losses[-3:]) < 0.7 * np.mean(losses[:3])
 
 
-def test_frame_yaw_is_drawn_only_when_the_config_asks(tmp_path):
+@pytest.fixture
+def first(tmp_path):
+    """The first batch's points of a tiny data set under an augmentation, the same draws each call."""
     build_dataset(tmp_path, seed=0, per_class=7, variants=False)
     split = load_split(tmp_path / "train.npz")
     cache = cached_subsets(split, "train", 64, 1, 20, "mesh", tmp_path / "cache")
-    plain = {"rotation": "up", "jitter": 0.0}
+    return lambda augmentation: next(batches(split, cache, 4, np.random.default_rng(5), augmentation, shuffle=False))[0]
 
-    def first(augmentation):
-        return next(batches(split, cache, 4, np.random.default_rng(5), augmentation, shuffle=False))[0]
 
-    assert torch.equal(first(plain), first({**plain, "frame_yaw_deg": 0.0}))
-    turned = first({**plain, "frame_yaw_deg": 30.0})
-    assert not torch.allclose(turned, first(plain))
+PLAIN = {"rotation": "up", "jitter": 0.0}
+
+
+def test_frame_yaw_is_drawn_only_when_the_config_asks(first):
+    assert torch.equal(first(PLAIN), first({**PLAIN, "frame_yaw_deg": 0.0}))
+    turned = first({**PLAIN, "frame_yaw_deg": 30.0})
+    assert not torch.allclose(turned, first(PLAIN))
     # the first cloud's augmentation drew the same numbers; the yaw after its frame keeps its
     # heights and its distances from the up axis
-    assert torch.allclose(turned[0, 2], first(plain)[0, 2], atol=1e-6)
-    assert torch.allclose(turned[0, :2].norm(dim=0), first(plain)[0, :2].norm(dim=0), atol=1e-5)
+    assert torch.allclose(turned[0, 2], first(PLAIN)[0, 2], atol=1e-6)
+    assert torch.allclose(turned[0, :2].norm(dim=0), first(PLAIN)[0, :2].norm(dim=0), atol=1e-5)
 
 
-def test_frame_flip_is_applied_after_the_canonical_frame(tmp_path):
-    build_dataset(tmp_path, seed=0, per_class=7, variants=False)
-    split = load_split(tmp_path / "train.npz")
-    cache = cached_subsets(split, "train", 64, 1, 20, "mesh", tmp_path / "cache")
-    plain = {"rotation": "up", "jitter": 0.0}
-
-    def first(augmentation):
-        return next(batches(split, cache, 8, np.random.default_rng(5), augmentation, shuffle=False))[0]
-
-    assert torch.equal(first(plain), first({**plain, "frame_flip": 0.0}))
+def test_frame_flip_is_applied_after_the_canonical_frame(first):
+    assert torch.equal(first(PLAIN), first({**PLAIN, "frame_flip": 0.0}))
     # the first cloud (whose augmentation drew the same numbers) reversed along the network
     # frame's x: the canonical frame signs x by the third moment, so a flip before the frame
     # would have been undone
-    reversed_, kept = first({**plain, "frame_flip": 1.0})[0], first(plain)[0]
+    reversed_, kept = first({**PLAIN, "frame_flip": 1.0})[0], first(PLAIN)[0]
     assert torch.equal(reversed_[0], -kept[0])
     assert torch.equal(reversed_[1:], kept[1:])
 
