@@ -88,7 +88,8 @@ def frame_flip(points: np.ndarray, rng: np.random.Generator, p: float) -> np.nda
     as well as the handle's shape: on the real knives of ``../shared/realdata`` sent as voxel
     maps, those whose handle falls at +x get the wrong end far more often than the rest. A flip
     leaves the network the shape alone to tell the handle by. A reflection keeps every distance,
-    so the cached neighbourhoods stay valid. E30 in ``docs/experiments.md`` fine-tuned with 0.5.
+    so the cached neighbourhoods stay valid. E30 and E31 in ``docs/experiments.md``
+    fine-tuned with 0.5.
     """
     if p <= 0.0 or rng.random() >= p:
         return np.asarray(points, dtype=np.float32)
