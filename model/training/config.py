@@ -45,6 +45,12 @@ def _integer(low: int) -> Check:
     return check
 
 
+def _probability(*, one: bool) -> Check:
+    """A number in [0, 1], or in [0, 1) where ``one`` is False."""
+    want = f"a probability in [0, 1{']' if one else ')'}"
+    return lambda value: None if _number(0.0)(value) is None and (value <= 1 if one else value < 1) else want
+
+
 def _one_of(*options: Any) -> Check:
     return lambda value: None if value in options else f"one of {list(options)}"
 
@@ -111,7 +117,7 @@ TOP: dict[str, tuple[bool, Check]] = {
     "schedule": (False, _one_of("cosine", "constant")),
     "min_lr": (False, _number(0.0)),
     "weight_decay": (False, _number(0.0)),
-    "dropout": (False, lambda v: None if _number(0.0)(v) is None and v < 1 else "a probability in [0, 1)"),
+    "dropout": (False, _probability(one=False)),
     "threads": (False, _integer(1)),
     "init_from": (False, _existing_file),
     "class_repeat": (False, _class_repeat),
@@ -129,7 +135,7 @@ AUGMENTATION: dict[str, tuple[bool, Check]] = {
     "rotation": (False, _one_of(*ROTATIONS)),
     "tilt_deg": (False, _number(0.0)),
     "frame_yaw_deg": (False, _number(0.0)),
-    "frame_flip": (False, lambda v: None if _number(0.0)(v) is None and v <= 1 else "a probability in [0, 1]"),
+    "frame_flip": (False, _probability(one=True)),
     "scale_translate": (False, _of_type(bool, "true or false")),
     "scale_range": (False, _range(0.0, above=True)),
     "shift": (False, _number(0.0)),
