@@ -18,8 +18,8 @@ from tqdm import tqdm
 
 from model.classes import CLASSES, resolve_class
 from model.data.dataset import Split, dense_sample
-from model.data.protocols import PROTOCOLS, client_cloud, end_correct, yaw_rotation
-from model.inference import Segmenter
+from model.data.protocols import PROTOCOLS, ClientCloud, client_cloud, end_correct, yaw_rotation
+from model.inference import Segmentation, Segmenter
 from model.metrics import SegmentationScores, object_iou, summarize
 
 # protocols that need more surface than a stored 2,048-point sample gives draw from the mesh
@@ -75,6 +75,25 @@ def first_objects(objects: Sequence[LabelledObject], per_class: int) -> list[Lab
     return out
 
 
+def sent_objects(
+    segmenter: Segmenter,
+    objects: Sequence[LabelledObject],
+    protocol: str,
+    seed: int = PROTOCOL_SEED,
+    progress: bool = True,
+    views: int = 1,
+) -> Iterator[tuple[LabelledObject, ClientCloud, Segmentation]]:
+    """Each object, the cloud ``protocol`` sends for it (the same cloud for the same ``seed``,
+    object and protocol) and the served segmentation: what every score here is computed from,
+    and what ``bench/`` reads when it looks at objects one by one."""
+    index = PROTOCOLS.index(protocol)
+    for i, obj in enumerate(tqdm(objects, desc=protocol, unit="object", disable=not progress)):
+        rng = np.random.default_rng([seed, index, i])
+        base, labels = (obj.dense, obj.dense_labels) if protocol in DENSE_PROTOCOLS else (obj.points, obj.labels)
+        cloud = client_cloud(protocol, base, labels, rng)
+        yield obj, cloud, segmenter.segment(cloud.points, obj.class_id, cloud.orientation, views=views)
+
+
 def score_protocol(
     segmenter: Segmenter,
     objects: Sequence[LabelledObject],
@@ -86,12 +105,7 @@ def score_protocol(
     """Every object sent as ``protocol`` prescribes, segmented by the served path (with
     ``views`` test-time views, as a request's ``views`` asks)."""
     ious, ends, class_ids = [], [], []
-    index = PROTOCOLS.index(protocol)
-    for i, obj in enumerate(tqdm(objects, desc=protocol, unit="object", disable=not progress)):
-        rng = np.random.default_rng([seed, index, i])
-        base, labels = (obj.dense, obj.dense_labels) if protocol in DENSE_PROTOCOLS else (obj.points, obj.labels)
-        cloud = client_cloud(protocol, base, labels, rng)
-        seg = segmenter.segment(cloud.points, obj.class_id, cloud.orientation, views=views)
+    for obj, cloud, seg in sent_objects(segmenter, objects, protocol, seed, progress, views):
         ious.append(object_iou(seg.labels, cloud.labels).mean)
         ends.append(end_correct(seg.labels, cloud.labels, cloud.points))
         class_ids.append(obj.class_id)

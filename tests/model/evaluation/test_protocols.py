@@ -56,3 +56,15 @@ def test_views_reach_the_served_path(segmenter):
 def test_the_served_path_ignores_units_translation_and_yaw(segmenter):
     same, total, worst = protocols.frame_invariance(segmenter, _objects(("bottle", "scissors")), turns=2)
     assert (same, total, worst) == (4, 4, 1.0)
+
+
+def test_sent_objects_sends_the_same_cloud_for_the_same_seed(segmenter):
+    objects = _objects(("mug", "knife"))
+    first = list(protocols.sent_objects(segmenter, objects, "single_view", progress=False))
+    again = list(protocols.sent_objects(segmenter, objects, "single_view", progress=False))
+    other = list(protocols.sent_objects(segmenter, objects, "single_view", seed=7, progress=False))
+    assert [obj.class_id for obj, _, _ in first] == [obj.class_id for obj in objects]
+    for (_, cloud, seg), (_, cloud_again, _), (_, cloud_other, _) in zip(first, again, other, strict=True):
+        assert len(seg.labels) == len(cloud.labels) == len(cloud.points) < len(objects[0].points)
+        np.testing.assert_array_equal(cloud.points, cloud_again.points)
+        assert cloud_other.points.shape != cloud.points.shape or not np.array_equal(cloud_other.points, cloud.points)
