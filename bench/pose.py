@@ -1,19 +1,29 @@
 """How the up axis is chosen for ``orientation=any``, and the weight that choice uses.
 
     python bench/pose.py [--weights weights/graspseg_dgcnn.pt] [--data data] [--out docs/pose.md]
+                         [--realdata ../shared/realdata]
 
 The validation split is put in random SO(3) poses (its own seed, not the test variant's); each
 shape is labelled under its six up candidates (model.geometry.pose), and the candidate is picked
 by the prior alone, by confidence alone, and by the prior plus confidence at a sweep of weights,
 with and without passing over candidates whose graspable share is outside the class's range.
-The weight is chosen on validation only; the test SO(3) set is shown beside it, as is the oracle
-(the best candidate by true IoU), which bounds what any choice among these candidates can reach.
+The one weight is chosen on validation; the test SO(3) set is shown beside it, never chosen on,
+as is the oracle (the best candidate by true IoU), which bounds what any choice among these
+candidates can reach.
+
+Then a weight per class: each class's validation mIoU at every weight, and the weight each class
+would keep (export's ``--pose-weights``). Last, when the folder is there, the real objects of
+``../shared/realdata`` sent as the ``any_pose`` protocol through the served path, every class at
+every weight: the real voxel knives, one or two cells thick, are where the one weight fails
+(docs/pose.md says what was chosen from which table).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +34,9 @@ from model.card import ModelCard, NeighbourhoodCard
 from model.classes import class_names
 from model.data.cache import cached_subsets, take_subsets
 from model.data.dataset import load_split, make_variant
+from model.data.realdata import DEFAULT_ROOT
 from model.evaluation.predict import candidate_probabilities
+from model.evaluation.protocols import real_objects, score_protocol
 from model.geometry.pose import UpPrior
 from model.inference import Segmenter
 from model.metrics import object_ious, summarize
@@ -32,6 +44,9 @@ from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 WEIGHTS = (0.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 VAL_SO3_SEED = 4321
+# a class keeps the card's one weight unless its own beats it by this much on validation: with 30
+# objects a class, one object more or less on the right axis moves a class mIoU by about 1-2
+MARGIN = 1.0
 
 
 def shown(path: Path) -> str:
@@ -63,11 +78,114 @@ def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, pr
     return summarize(ious[rows, pick], class_ids)
 
 
+def served_scores(results: dict, prior: UpPrior) -> list:
+    """Each set's scores with the candidate ``prior`` itself picks (its weights, share rule on)."""
+    out = []
+    for ious, probs, class_ids in results.values():
+        pick = [prior.choose(p, int(c)) for p, c in zip(probs, class_ids, strict=True)]
+        out.append(summarize(ious[np.arange(len(ious)), pick], class_ids))
+    return out
+
+
+def per_class_weights(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, prior: UpPrior) -> tuple[dict, dict[str, float]]:
+    """Per class, its validation mIoU at each weight of ``WEIGHTS`` with the share rule, and the
+    weight kept for it: its best, where that beats the card's one weight by ``MARGIN``."""
+    by_weight = {w: chosen_scores(ious, probs, class_ids, prior, w, True).per_class for w in WEIGHTS}
+    table = {name: {w: scores[name] for w, scores in by_weight.items()} for name in by_weight[WEIGHTS[0]]}
+    chosen = {}
+    for name, row in table.items():
+        best = max(row, key=lambda w: (round(row[w], 6), -w))
+        chosen[name] = best if row[best] >= row.get(prior.weight, -np.inf) + MARGIN else prior.weight
+    return table, chosen
+
+
+def spec(weights: dict[str, float]) -> str:
+    """Per-class weights as export's ``--pose-weights`` reads them."""
+    return ",".join(f"{name}={w:g}" for name, w in weights.items()) or "none"
+
+
+def per_class_section(results: dict, prior: UpPrior, names: list[str]) -> list[str]:
+    """A weight for each class, chosen on validation: the classes' up axes differ in how sure
+    their prior is (a knife rests on its flat side, a mug on its base or its side), so one weight
+    for all of them trades one class against another."""
+    table, chosen = per_class_weights(*next(iter(results.values())), prior)
+    lines = [
+        "## A weight per class",
+        "",
+        f"Validation class mIoU at each weight (share in range); a class keeps the card's one weight unless its best "
+        f"weight beats it by {MARGIN:g} or more (a tie keeps the smaller weight).",
+        "",
+        "| class | " + " | ".join(f"{w:g}" for w in WEIGHTS) + " | kept |",
+        "|---" * (len(WEIGHTS) + 2) + "|",
+    ]
+    for name in names:
+        lines.append(f"| {name} | " + " | ".join(f"{table[name][w]:.2f}" for w in WEIGHTS) + f" | {chosen[name]:g} |")
+    own = {name: w for name, w in chosen.items() if w != prior.weight}
+    kept = served_scores(results, replace(prior, class_weights=own))
+    card = served_scores(results, prior)
+    one = served_scores(results, replace(prior, class_weights={}))
+    compared = "; ".join(
+        f"{label} {k.gmiou:.2f}, the card's {c.gmiou:.2f}, the one weight {o.gmiou:.2f}"
+        for label, k, c, o in zip(results, kept, card, one, strict=True)
+    )
+    lines += [
+        "",
+        f"`--pose-weights {spec(own)}`, the card's `{spec(dict(prior.class_weights))}` and the one weight "
+        f"{prior.weight:g} for every class: {compared}.",
+    ]
+    return lines
+
+
+class MemoForward:
+    """The network, answering a forward pass it has seen before from memory: the real objects are
+    sent once per weight, and only the choice among the six candidates differs between weights."""
+
+    def __init__(self, network) -> None:
+        self.network, self.seen = network, {}
+
+    def __call__(self, points: torch.Tensor, class_ids: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
+        key = hashlib.sha256(points.numpy().tobytes() + class_ids.numpy().tobytes() + neighbours.numpy().tobytes()).digest()
+        if key not in self.seen:
+            self.seen[key] = self.network(points, class_ids, neighbours)
+        return self.seen[key]
+
+
+def real_section(network, card: dict, root: Path) -> list[str]:
+    """The real objects of ``../shared/realdata`` sent as ``any_pose`` through the served path
+    (logit shift, smoothing and end segment included), each class at each weight: the voxel
+    objects' up axes are not the generator's, and validation cannot see that."""
+    objects = real_objects(root)
+    if not objects:
+        return [f"(no real objects at {root}: the real-object sweep is skipped)"]
+    served = Segmenter(network, ModelCard.parse(card), MemoForward(network))
+    base = served.up_prior
+    scores = {}
+    for w in WEIGHTS:
+        served.up_prior = replace(base, class_weights=dict.fromkeys(class_names(), w))
+        scores[w] = score_protocol(served, objects, "any_pose", progress=False)
+    present = list(scores[WEIGHTS[0]].scores.per_class)
+    lines = [
+        "## Real objects",
+        "",
+        "`../shared/realdata` sent as the `any_pose` protocol sends them (`graspseg-evaluate --protocols any_pose`), "
+        "served with the card's logit shift, smoothing and end segment, every class at each weight; mIoU, and the "
+        "share of objects whose graspable part is on the right end or side.",
+        "",
+        "| class | " + " | ".join(f"{w:g}" for w in WEIGHTS) + " |",
+        "|---" * (len(WEIGHTS) + 1) + "|",
+    ]
+    for name in present:
+        cells = [f"{scores[w].scores.per_class[name]:.2f} ({scores[w].end_accuracy[name]:.1f} %)" for w in WEIGHTS]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
     parser.add_argument("--data", type=Path, default=Path("data"))
     parser.add_argument("--out", type=Path, default=Path("docs/pose.md"))
+    parser.add_argument("--realdata", type=Path, default=DEFAULT_ROOT, help="real objects to sweep too, when the folder exists")
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
     network, card = load_torchscript(args.weights)
@@ -85,9 +203,11 @@ def main(argv: list[str] | None = None) -> None:
         "# Finding the up axis (`orientation=any`)",
         "",
         f"Made by `python bench/pose.py --weights {shown(args.weights)}` (weights sha256 {card['sha256'][:16]}…), "
-        f"{time.perf_counter() - t0:.0f} s on two CPU cores. gmIoU in percent; the validation split is put in random "
-        f"poses with seed {VAL_SO3_SEED}. The card serves weight {prior.weight:g} with the share rule (model.geometry.pose); "
-        "a rule is chosen on the validation column only. Every row is the network alone (no logit shift or smoothing).",
+        "{elapsed:.0f} s on two CPU cores. gmIoU in percent; the validation split is put in random "
+        f"poses with seed {VAL_SO3_SEED}. The card serves weight {prior.weight:g} with the share rule, and their own weights to "
+        f"`{spec(dict(prior.class_weights))}` (model.geometry.pose, docs/model.md says why). Rules are chosen on validation "
+        "(and on the real objects, last table); the test column is only read. Every row of the first two tables is the "
+        "network alone (no logit shift or smoothing).",
         "",
         "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",
         "|---" * (len(results) + 2) + "|",
@@ -114,7 +234,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     best, best_score = max(validation.values(), key=lambda rule: rule[1])
     _, card_score = validation.get((prior.weight, True), ("", float("nan")))
-    lines += ["", f"Best on validation: {best} ({best_score:.2f}); the card's rule scores {card_score:.2f} there."]
+    lines += ["", f"Best on validation: {best} ({best_score:.2f}); the card's one weight scores {card_score:.2f} there."]
+    lines += ["", *per_class_section(results, prior, names)]
+    lines += ["", *real_section(network, card, args.realdata)]
     served = Segmenter(network, ModelCard.parse(card))
     latency = segment_latency(served, sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
     lines += [
@@ -123,6 +245,7 @@ def main(argv: list[str] | None = None) -> None:
         f"orientation=up {latency['up']:.0f} ms, orientation=any {latency['any']:.0f} ms "
         "(the six candidates share one mesh and run as one batch).",
     ]
+    lines[2] = lines[2].replace("{elapsed:.0f}", f"{time.perf_counter() - t0:.0f}")  # the whole run's time
     text = "\n".join(lines) + "\n"
     args.out.write_text(text)
     print(text)

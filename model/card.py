@@ -8,10 +8,13 @@ and a card that lacks one or spells it wrong is refused at start-up, not at the 
 
 from __future__ import annotations
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from model.classes import NUM_CLASSES
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import Graph, Method
+from model.geometry.pose import UpPrior
 from model.geometry.resample import Upsample
 from model.threshold import LogitShift
 
@@ -38,6 +41,14 @@ class PoseCard(BaseModel):
     up_rank_counts: dict[str, list[int]]
     graspable_share_range: dict[str, list[float]] | None = None
     likelihood_weight: float = Field(gt=0)
+    # class name -> that class's own weight (0: the prior alone), where bench/pose.py chose one
+    class_likelihood_weight: dict[str, float] | None = None
+
+    @field_validator("class_likelihood_weight")
+    @classmethod
+    def _known_classes(cls, value: dict[str, float] | None) -> dict[str, float] | None:
+        UpPrior(np.zeros((NUM_CLASSES, 3), dtype=np.int64), class_weights=value or {})  # raises, naming the problem
+        return value
 
 
 class SmoothingCard(BaseModel):

@@ -82,6 +82,18 @@ def require_class_names(names: Iterable[str], rule: str) -> None:
         raise ValueError(f"{rule} for unknown classes {unknown}: use {sorted(class_names())}")
 
 
+def parse_class_values(text: str, value: str) -> dict[str, float]:
+    """``mug=1,bottle=0.5`` (class names or ids) as {class name: number}, the form the per-class
+    rules take on a command line; ValueError names the item that is not ``NAME=<value>``."""
+    values: dict[str, float] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        name, sep, number = item.partition("=")
+        if not sep:
+            raise ValueError(f"{item!r} is not NAME={value}")
+        values[resolve_class(name.strip()).name] = float(number)
+    return values
+
+
 def part_id(class_id: int, graspable: int) -> int:
     """The 12-way part id: 2 * class_id + graspable flag."""
     return 2 * class_id + graspable

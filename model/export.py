@@ -21,7 +21,7 @@ from model.classes import CLASSES
 from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_split
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
-from model.geometry.pose import LIKELIHOOD_WEIGHT, up_rank_counts
+from model.geometry.pose import LIKELIHOOD_WEIGHT, parse_class_weights, up_rank_counts
 from model.geometry.resample import UPSAMPLE_METHODS
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
@@ -165,6 +165,14 @@ def _end_card(rule: EndSegment) -> dict:
     return {**rule.as_card(), "source": "model.geometry.end_segment; chosen by bench/postprocess.py"}
 
 
+def _with_pose_weights(pose: dict, weights: dict[str, float]) -> dict:
+    """The card's pose prior with its per-class up-axis weights replaced (removed when empty)."""
+    out = {key: value for key, value in pose.items() if key != "class_likelihood_weight"}
+    if weights:
+        out["class_likelihood_weight"] = weights
+    return out
+
+
 # what export() measures or writes itself, and the metrics, which must be measured again
 _MEASURED = {"name", "version", "file", "classes", "points", "k", "inputs", "outputs", "torch_version", "exported_at"}
 _MEASURED |= {"export_check", "pt2_file", "pt2_sha256", "sha256", "metrics"}
@@ -177,13 +185,14 @@ def rescript(
     shift: LogitShift | None = None,
     end_segment: EndSegment | None = None,
     upsample: str | None = None,
+    pose_weights: dict[str, float] | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
-    segment classes (``end_segment``, none when empty) or upsampling (``upsample``), not to what
-    it learnt."""
+    segment classes (``end_segment``, none when empty), upsampling (``upsample``) or per-class
+    up-axis weights (``pose_weights``, none when empty), not to what it learnt."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
@@ -195,6 +204,10 @@ def rescript(
         fields["postprocess"] = {**fields.get("postprocess", {}), "end_segment": _end_card(end_segment)}
     if upsample is not None:
         fields["upsample"] = upsample
+    if pose_weights is not None:
+        if "pose" not in fields:
+            raise SystemExit(f"{weights}: the card has no pose prior to weigh; export the checkpoint with --data instead")
+        fields["pose"] = _with_pose_weights(fields["pose"], pose_weights)
     card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
     print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
     print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
@@ -247,7 +260,18 @@ def main(argv: list[str] | None = None) -> None:
         help="what fills an upload of fewer points than the network's up to its count (model.geometry.resample); "
         f"default: {TRAINING_UPSAMPLE!r}, as the training data set does, for a checkpoint, the card's for exported weights",
     )
+    parser.add_argument(
+        "--pose-weights",
+        default=None,
+        help="per-class weights of the labels' confidence against the up-axis prior for orientation=any, NAME=WEIGHT,... "
+        "such as knife=0 (0: the prior alone; chosen with bench/pose.py, docs/pose.md); 'none' for the card's one weight "
+        "for every class; default: none for a checkpoint, the card's for exported weights",
+    )
     args = parser.parse_args(argv)
+    try:  # None: not given; no classes: "none"
+        pose_weights = None if args.pose_weights is None else parse_class_weights("" if args.pose_weights == "none" else args.pose_weights)
+    except ValueError as exc:
+        parser.error(f"--pose-weights {args.pose_weights!r}: {exc}; give NAME=WEIGHT pairs such as knife=0, or none")
     try:
         smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
     except ValueError as exc:
@@ -261,7 +285,7 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as exc:
         parser.error(f"--end-segment {args.end_segment!r}: {exc}; give class names such as knife, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample)
+        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -287,7 +311,7 @@ def main(argv: list[str] | None = None) -> None:
         },
         "upsample": args.upsample or TRAINING_UPSAMPLE,
         "dataset_seed": config["dataset_seed"],
-        "pose": pose_prior(args.data, config["dataset_seed"]),
+        "pose": _with_pose_weights(pose_prior(args.data, config["dataset_seed"]), pose_weights or {}),
     }
     if smoothing is not None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}

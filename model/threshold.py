@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import expit, logit
 
-from model.classes import CLASSES, require_class_names, resolve_class
+from model.classes import CLASSES, parse_class_values, require_class_names
 
 
 @dataclass(frozen=True)
@@ -50,13 +50,7 @@ class LogitShift:
     @classmethod
     def parse(cls, text: str) -> LogitShift:
         """Shifts from ``mug=1,bottle=0.5`` (names or ids); ValueError names what is wrong."""
-        offsets: dict[str, float] = {}
-        for item in filter(None, (part.strip() for part in text.split(","))):
-            name, sep, value = item.partition("=")
-            if not sep:
-                raise ValueError(f"{item!r} is not NAME=OFFSET")
-            offsets[resolve_class(name.strip()).name] = float(value)
-        return cls(offsets)
+        return cls(parse_class_values(text, "OFFSET"))
 
     @classmethod
     def from_card(cls, card: dict) -> LogitShift | None:

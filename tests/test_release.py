@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 from model.geometry.end_segment import EndSegment
+from model.geometry.pose import parse_class_weights
 from model.threshold import LogitShift
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -28,3 +29,7 @@ def test_make_export_serves_the_shipped_logit_shift():
 
 def test_make_export_serves_the_shipped_end_segment():
     assert EndSegment.parse(makefile_default("END_SEGMENT")) == EndSegment.from_card(CARD)
+
+
+def test_make_export_serves_the_shipped_up_axis_weights():
+    assert parse_class_weights(makefile_default("POSE_WEIGHTS")) == CARD["pose"].get("class_likelihood_weight", {})

@@ -11,13 +11,13 @@ of the cloud's shape, not its pose, so the answer does not depend on how the clo
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from model.classes import CLASSES, NUM_CLASSES
+from model.classes import CLASSES, NUM_CLASSES, parse_class_values, require_class_names
 from model.geometry.normalize import to_network_frame
 
 CANDIDATES = 6
@@ -35,6 +35,14 @@ class UpPrior:
     rank_counts: np.ndarray
     share_range: np.ndarray | None = None
     weight: float = LIKELIHOOD_WEIGHT  # the labels' confidence against the prior (choose_up)
+    # class name -> its own weight, where one was chosen for the class (bench/pose.py): a knife
+    # rests on its flat side, so its prior is nearly certain, while a mug's up axis needs the labels
+    class_weights: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        require_class_names(self.class_weights, "up-axis weight")
+        if any(w < 0 for w in self.class_weights.values()):
+            raise ValueError(f"up-axis weights must be 0 or more, got {dict(self.class_weights)}")
 
     @classmethod
     def from_card(cls, card: dict, with_share: bool = True) -> UpPrior:
@@ -49,13 +57,26 @@ class UpPrior:
             rank_counts=np.array([counts.get(c.name, [0, 0, 0]) for c in CLASSES], dtype=np.int64),
             share_range=np.array([shares[c.name] for c in CLASSES], dtype=np.float64) if shares and with_share else None,
             weight=float(pose.get("likelihood_weight", LIKELIHOOD_WEIGHT)),
+            class_weights={name: float(w) for name, w in (pose.get("class_likelihood_weight") or {}).items()},
         )
+
+    def weight_for(self, class_id: int) -> float:
+        """The weight the card serves for a class: its own where it has one, else the default."""
+        return float(self.class_weights.get(CLASSES[class_id].name, self.weight))
 
     def choose(self, probabilities: np.ndarray, class_id: int, weight: float | None = None) -> int:
         """The candidate kept for a class; ``weight`` overrides the card's (a sweep's)."""
-        weight = self.weight if weight is None else weight
+        weight = self.weight_for(class_id) if weight is None else weight
         share = None if self.share_range is None else (float(self.share_range[class_id, 0]), float(self.share_range[class_id, 1]))
         return choose_up(probabilities, self.rank_counts[class_id], weight, share)
+
+
+def parse_class_weights(text: str) -> dict[str, float]:
+    """Per-class up-axis weights from ``knife=0,mug=100`` (names or ids), the form export's
+    ``--pose-weights`` takes; ValueError names what is wrong."""
+    weights = parse_class_values(text, "WEIGHT")
+    UpPrior(np.zeros((NUM_CLASSES, 3), dtype=np.int64), class_weights=weights)  # raises on a bad name or weight
+    return weights
 
 
 def principal_axes(points: np.ndarray) -> np.ndarray:

@@ -1,6 +1,7 @@
 """bench/pose.py is a script, not a package module, so nothing else calls it: this keeps it from
 breaking unseen when the evaluation functions it uses change (it did once)."""
 
+import numpy as np
 import torch
 
 from model.data.dataset import build_dataset, load_split
@@ -17,3 +18,34 @@ def test_every_up_candidate_of_every_shape_is_scored(tmp_path):
     ious, probs = pose.per_candidate(DGCNNPartSeg().eval(), card, split, "val", tmp_path / "cache")
     assert ious.shape == (len(split), 6) and probs.shape == (len(split), 6, split.points.shape[1])
     assert ((ious >= 0) & (ious <= 1)).all() and ((probs >= 0) & (probs <= 1)).all()
+
+
+def test_a_class_keeps_the_one_weight_unless_its_own_beats_it_by_the_margin():
+    pose = load_bench("pose")
+    from model.geometry.pose import UpPrior
+
+    n, objects = 50, 4
+    class_ids = np.array([3, 3, 4, 4])  # two knives, two mugs
+    probs = np.full((objects, 6, n), 0.6)  # every candidate calls 60 % of the points graspable
+    probs[:, :, int(0.6 * n) :] = 0.4
+    probs[:, 2:, : int(0.6 * n)], probs[:, 2:, int(0.6 * n) :] = 0.999, 0.001  # the other axes, far surer
+    ious = np.full((objects, 6), 0.9)
+    ious[:2, 2:] = 0.5  # for the knives those surer axes are wrong; for the mugs every axis is as good
+    prior = UpPrior(np.tile([10, 0, 0], (6, 1)), np.tile([0.1, 0.9], (6, 1)), 300.0)
+    table, chosen = pose.per_class_weights(ious, probs, class_ids, prior)
+    assert table["knife"][0.0] == 90.0 and table["knife"][300.0] == 50.0
+    assert chosen == {"knife": 0.0, "mug": 300.0}
+
+
+def test_a_forward_pass_seen_before_is_answered_from_memory():
+    pose = load_bench("pose")
+    calls = []
+
+    def network(points, class_ids, neighbours):
+        calls.append(1)
+        return points.sum() + class_ids.sum() + neighbours.sum()
+
+    memo = pose.MemoForward(network)
+    a = (torch.ones(1, 3, 4), torch.zeros(1, dtype=torch.int64), torch.zeros(1, 4, 2, dtype=torch.int64))
+    b = (torch.zeros(1, 3, 4), *a[1:])
+    assert memo(*a) == memo(*a) == 12 and memo(*b) == 0 and len(calls) == 2

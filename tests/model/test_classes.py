@@ -1,6 +1,6 @@
 import pytest
 
-from model.classes import CLASSES, NUM_PARTS, UnknownClassError, label_rgb, part_id, resolve_class
+from model.classes import CLASSES, NUM_PARTS, UnknownClassError, label_rgb, parse_class_values, part_id, resolve_class
 
 
 def test_order_and_parts():
@@ -23,3 +23,11 @@ def test_resolve_rejects(value):
 def test_colours_red_and_yellow():
     assert label_rgb(1)[0] > 200 and label_rgb(1)[1] < 100
     assert label_rgb(0)[0] > 200 and label_rgb(0)[1] > 150
+
+
+def test_per_class_values_are_read_by_name_or_id_and_a_bare_name_is_refused():
+    assert parse_class_values(" Mug=1, 0=0.5,", "OFFSET") == {"mug": 1.0, "bottle": 0.5}
+    with pytest.raises(ValueError, match="'knife' is not NAME=WEIGHT"):
+        parse_class_values("knife", "WEIGHT")
+    with pytest.raises(ValueError, match="unknown class"):
+        parse_class_values("cup=1", "OFFSET")

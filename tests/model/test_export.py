@@ -4,7 +4,8 @@ import warnings
 import pytest
 import torch
 
-from model.export import example_inputs, main, training_lineage
+from model.export import example_inputs, export, main, training_lineage
+from model.inference import Segmenter
 from model.network.dgcnn import DGCNNPartSeg
 from model.weights import WeightsError, load_torchscript
 
@@ -67,8 +68,6 @@ def test_a_malformed_smoothing_rule_is_refused_before_anything_is_loaded(text, t
 
 
 def test_a_card_that_is_not_json_is_refused_with_its_path(tmp_path):
-    from model.weights import WeightsError, load_torchscript
-
     weights = tmp_path / "w.pt"
     weights.write_bytes(b"x")
     weights.with_suffix(".json").write_text("{not json")
@@ -122,3 +121,25 @@ def test_the_upsampling_is_recorded_in_the_card_and_kept_when_not_given(random_w
     with pytest.raises(SystemExit):
         main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--upsample", "nearest"])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_per_class_up_axis_weights_are_recorded_in_the_card_and_none_removes_them(tmp_path, capsys):
+    posed, weighted, cleared = tmp_path / "posed.pt", tmp_path / "weighted.pt", tmp_path / "cleared.pt"
+    torch.manual_seed(0)
+    pose = {"up_rank_counts": {"knife": [9, 1, 0]}, "likelihood_weight": 300.0, "source": "a test"}
+    export(DGCNNPartSeg().eval(), posed, {"neighbourhood": {"method": "mesh", "alpha": 2.0}, "pose": pose})
+    main([str(posed), "--out", str(weighted), "--version", "9.9.9", "--pose-weights", "knife=0,mug=100"])
+    card = json.loads(weighted.with_suffix(".json").read_text())
+    assert card["pose"] == {**pose, "class_likelihood_weight": {"knife": 0.0, "mug": 100.0}}
+    served = Segmenter.from_file(weighted).up_prior
+    assert (served.weight_for(3), served.weight_for(4), served.weight_for(0)) == (0.0, 100.0, 300.0)
+    main([str(weighted), "--out", str(cleared), "--version", "9.9.10", "--pose-weights", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["pose"] == pose
+    with pytest.raises(SystemExit):
+        main([str(posed), "--out", str(tmp_path / "bad.pt"), "--pose-weights", "knife=-1"])
+    assert "NAME=WEIGHT pairs" in capsys.readouterr().err
+
+
+def test_per_class_up_axis_weights_need_a_card_with_a_pose_prior(random_weights, tmp_path):
+    with pytest.raises(SystemExit, match="no pose prior"):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--pose-weights", "knife=0"])

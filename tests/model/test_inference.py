@@ -232,3 +232,16 @@ def test_units_translation_and_yaw_do_not_change_a_single_label(shipped, mug, kn
         answer = shipped.segment(moved, class_id)
         np.testing.assert_array_equal(answer.labels, base.labels)
         np.testing.assert_allclose(answer.probability, base.probability, atol=1e-6)  # float32 rounding only
+
+
+def test_a_knife_in_an_unknown_pose_rests_on_its_flat_side_however_sure_the_labels_on_its_edge(shipped):
+    """The card weighs a knife's up axis by the prior alone (docs/model.md): the labels of a knife
+    turned onto its edge can look surer than those of the knife lying flat, most on real voxel
+    knives, and the one weight the other classes use would follow them."""
+    knife, mug = 3, 4
+    probabilities = np.full((6, 1000), 0.3)
+    probabilities[:, :400] = 0.7  # every candidate calls a believable 40 % of the points handle
+    probabilities[2:, :400], probabilities[2:, 400:] = 0.999, 0.001  # the edge candidates, far surer
+    assert shipped.up_prior.weight_for(knife) < shipped.up_prior.weight_for(mug)
+    assert shipped.up_prior.choose(probabilities, knife) in (0, 1)  # the thinnest axis, up or down
+    assert shipped.up_prior.choose(probabilities, knife, weight=shipped.up_prior.weight) >= 2

@@ -7,6 +7,7 @@ from model.geometry.pose import (
     UpPrior,
     candidate_frames,
     choose_up,
+    parse_class_weights,
     principal_axes,
     rotation_to_z,
     up_candidates,
@@ -73,3 +74,24 @@ def test_candidates_whose_share_is_out_of_the_class_range_are_passed_over():
     assert choose_up(probs, np.zeros(3), share_range=(0.5, 0.6)) != 3  # none inside: the range is ignored
     prior = UpPrior(np.zeros((6, 3)), np.array([[0.02, 0.2]] * 6))
     assert prior.choose(probs, 4) == 3 and UpPrior(np.zeros((6, 3))).choose(probs, 4) != 3
+
+
+def test_a_class_with_its_own_weight_follows_its_prior_and_the_rest_the_cards_weight():
+    probs = np.full((6, 100), 0.6)
+    probs[1] = 0.99  # candidate 1 is far surer; the prior says candidates 4 and 5
+    counts = np.tile([0, 0, 50], (6, 1))
+    prior = UpPrior(counts, None, 300.0, {"knife": 0.0})
+    assert prior.weight_for(3) == 0.0 and prior.weight_for(4) == 300.0
+    assert prior.choose(probs, 3) in (4, 5)  # knife: the prior alone
+    assert prior.choose(probs, 4) == 1  # mug: the card's one weight
+    assert prior.choose(probs, 3, weight=300.0) == 1  # a sweep's weight still overrides
+
+
+def test_per_class_weights_are_read_by_name_or_id_and_bad_ones_are_refused():
+    assert parse_class_weights("knife=0, 4=100") == {"knife": 0.0, "mug": 100.0}
+    assert parse_class_weights("") == {}
+    for bad, message in [("cup=1", "unknown class"), ("knife=-1", "0 or more"), ("knife", "NAME=WEIGHT")]:
+        with pytest.raises(ValueError, match=message):
+            parse_class_weights(bad)
+    with pytest.raises(ValueError, match="unknown classes"):
+        UpPrior(np.zeros((6, 3)), class_weights={"Knife": 0.0})  # a card holds names as the class table spells them
