@@ -8,13 +8,11 @@ and a card that lacks one or spells it wrong is refused at start-up, not at the 
 
 from __future__ import annotations
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from model.classes import NUM_CLASSES
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import Graph, Method
-from model.geometry.pose import UpPrior
+from model.geometry.pose import check_class_weights
 from model.geometry.resample import Upsample
 from model.threshold import LogitShift
 
@@ -47,7 +45,7 @@ class PoseCard(BaseModel):
     @field_validator("class_likelihood_weight")
     @classmethod
     def _known_classes(cls, value: dict[str, float] | None) -> dict[str, float] | None:
-        UpPrior(np.zeros((NUM_CLASSES, 3), dtype=np.int64), class_weights=value or {})  # raises, naming the problem
+        check_class_weights(value or {})  # raises, naming the problem
         return value
 
 

@@ -40,9 +40,7 @@ class UpPrior:
     class_weights: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        require_class_names(self.class_weights, "up-axis weight")
-        if any(w < 0 for w in self.class_weights.values()):
-            raise ValueError(f"up-axis weights must be 0 or more, got {dict(self.class_weights)}")
+        check_class_weights(self.class_weights)
 
     @classmethod
     def from_card(cls, card: dict, with_share: bool = True) -> UpPrior:
@@ -71,11 +69,19 @@ class UpPrior:
         return choose_up(probabilities, self.rank_counts[class_id], weight, share)
 
 
+def check_class_weights(weights: Mapping[str, float]) -> None:
+    """Refuse per-class up-axis weights for classes that do not exist, or below 0 (0 is the prior
+    alone); the ValueError names what is wrong."""
+    require_class_names(weights, "up-axis weight")
+    if any(w < 0 for w in weights.values()):
+        raise ValueError(f"up-axis weights must be 0 or more, got {dict(weights)}")
+
+
 def parse_class_weights(text: str) -> dict[str, float]:
     """Per-class up-axis weights from ``knife=0,mug=100`` (names or ids), the form export's
     ``--pose-weights`` takes; ValueError names what is wrong."""
     weights = parse_class_values(text, "WEIGHT")
-    UpPrior(np.zeros((NUM_CLASSES, 3), dtype=np.int64), class_weights=weights)  # raises on a bad name or weight
+    check_class_weights(weights)
     return weights
 
 
