@@ -12,10 +12,12 @@ as is the oracle (the best candidate by true IoU), which bounds what any choice 
 candidates can reach.
 
 Then a weight per class: each class's validation mIoU at every weight, and the weight each class
-would keep (export's ``--pose-weights``). Last, when the folder is there, the real objects of
+would keep (export's ``--pose-weights``). Then, when the folder is there, the real objects of
 ``../shared/realdata`` sent as the ``any_pose`` protocol through the served path, every class at
-every weight: the real voxel knives, one or two cells thick, are where the one weight fails
-(docs/pose.md says what was chosen from which table).
+every weight: the real voxel knives, one or two cells thick, are where the one weight fails.
+Last, bottles and mugs (bodies of revolution) with the body axis in place of the principal axes,
+at each neighbour count and largest ratio, on validation and the real objects (export's
+``--body-axis``; docs/pose.md says what was chosen from which table).
 """
 
 from __future__ import annotations
@@ -31,18 +33,22 @@ import torch
 from latency import segment_latency
 
 from model.card import ModelCard, NeighbourhoodCard
-from model.classes import class_names
+from model.classes import CLASSES, class_names
 from model.data.cache import cached_subsets, take_subsets
 from model.data.dataset import load_split, make_variant
 from model.data.realdata import DEFAULT_ROOT
 from model.evaluation.predict import candidate_probabilities
-from model.evaluation.protocols import real_objects, score_protocol
-from model.geometry.pose import UpPrior
+from model.evaluation.protocols import real_objects, score_protocol, sent_objects, synthetic_objects
+from model.geometry.pose import BodyAxisRule, UpPrior, body_axis
 from model.inference import Segmenter
-from model.metrics import object_ious, summarize
+from model.metrics import object_iou, object_ious, summarize
 from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 WEIGHTS = (0.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
+# the classes whose body is a surface of revolution, and the body-axis settings swept for them
+BODY_CLASSES = ("bottle", "mug")
+BODY_NEIGHBOURS = (20, 40)
+BODY_RATIOS = (0.5, 0.6, 0.7, 0.75, 0.8, 0.9, 1.0)
 VAL_SO3_SEED = 4321
 # a class keeps the card's one weight unless its own beats it by this much on validation: with 30
 # objects a class, one object more or less on the right axis moves a class mIoU by about 1-2
@@ -102,6 +108,17 @@ def per_class_weights(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray
 def spec(weights: dict[str, float]) -> str:
     """Per-class weights as export's ``--pose-weights`` reads them."""
     return ",".join(f"{name}={w:g}" for name, w in weights.items()) or "none"
+
+
+def body_spec(prior: UpPrior) -> str:
+    """What the card's body-axis rule does, in words."""
+    rule = prior.body_axis
+    if rule is None:
+        return "no class takes its body axis as its up axis"
+    return (
+        f"the classes `{', '.join(sorted(rule.classes))}` take their body axis instead (where its ratio is at most "
+        f"{rule.max_ratio:g}, normals of {rule.neighbours} neighbours: last table)"
+    )
 
 
 def per_class_section(results: dict, prior: UpPrior, names: list[str]) -> list[str]:
@@ -180,6 +197,55 @@ def real_section(network, card: dict, root: Path) -> list[str]:
     return lines
 
 
+def body_axis_runs(network, card: dict, objects: list, name: str) -> dict[int | None, tuple[np.ndarray, np.ndarray]]:
+    """A class's objects sent as ``any_pose`` through the served path, with the principal-axis
+    candidates (key None) and with the body axis always used at each of ``BODY_NEIGHBOURS``:
+    (per object IoU, per object body-axis ratio). A ratio threshold then picks, object by object,
+    between the two runs: what serving with that ``max_ratio`` gives, at one run's cost."""
+    served = Segmenter(network, ModelCard.parse(card), MemoForward(network))
+    base = served.up_prior
+    out: dict[int | None, tuple[np.ndarray, np.ndarray]] = {}
+    for k in (None, *BODY_NEIGHBOURS):
+        served.up_prior = replace(base, body_axis=None if k is None else BodyAxisRule(frozenset({name}), 1.0, k))
+        ious, ratios = [], []
+        for _, cloud, seg in sent_objects(served, objects, "any_pose", progress=False):
+            ious.append(100.0 * object_iou(seg.labels, cloud.labels).mean)
+            ratios.append(np.nan if k is None else body_axis(served.sample(cloud.points)[1], k)[1])
+        out[k] = np.array(ious), np.array(ratios)
+    return out
+
+
+def body_axis_section(network, card: dict, object_sets: dict[str, list]) -> list[str]:
+    """The classes with a body of revolution sent as ``any_pose``, served with the principal-axis
+    candidates and with the body axis at each neighbour count and largest ratio: whether the body
+    axis replaces the principal axes (export's ``--body-axis``) is chosen from this table."""
+    lines = [
+        "## The body axis",
+        "",
+        "Bottles and mugs sent as the `any_pose` protocol sends them, through the served path; class mIoU with the "
+        "six principal-axis candidates, and with the two ways along the body axis (`model.geometry.pose.body_axis`) "
+        "wherever its ratio is at most the column's (`max_ratio`; 1: always), normals fitted to `k` neighbours. "
+        "The share of objects that take the body axis is in brackets.",
+        "",
+        "| objects | class | k | principal axes | " + " | ".join(f"{r:g}" for r in BODY_RATIOS) + " |",
+        "|---" * (len(BODY_RATIOS) + 4) + "|",
+    ]
+    for label, objects in object_sets.items():
+        for c in CLASSES:
+            if c.name not in BODY_CLASSES:
+                continue
+            mine = [o for o in objects if o.class_id == c.id]
+            if not mine:
+                continue
+            runs = body_axis_runs(network, card, mine, c.name)
+            off = runs[None][0]
+            for k in BODY_NEIGHBOURS:
+                on, ratios = runs[k]
+                cells = [f"{np.where(ratios <= r, on, off).mean():.2f} ({100 * np.mean(ratios <= r):.0f} %)" for r in BODY_RATIOS]
+                lines.append(f"| {label} | {c.name} | {k} | {off.mean():.2f} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
@@ -205,9 +271,9 @@ def main(argv: list[str] | None = None) -> None:
         f"Made by `python bench/pose.py --weights {shown(args.weights)}` (weights sha256 {card['sha256'][:16]}…), "
         "{elapsed:.0f} s on two CPU cores. gmIoU in percent; the validation split is put in random "
         f"poses with seed {VAL_SO3_SEED}. The card serves weight {prior.weight:g} with the share rule, and their own weights to "
-        f"`{spec(dict(prior.class_weights))}` (model.geometry.pose, docs/model.md says why). Rules are chosen on validation "
-        "(and on the real objects, last table); the test column is only read. Every row of the first two tables is the "
-        "network alone (no logit shift or smoothing).",
+        f"`{spec(dict(prior.class_weights))}` (model.geometry.pose, docs/model.md says why); {body_spec(prior)}. Rules are "
+        "chosen on validation (and on the real objects, last two tables); the test column is only read. Every row of the "
+        "first two tables is the network alone (no logit shift or smoothing), choosing among the six principal axes.",
         "",
         "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",
         "|---" * (len(results) + 2) + "|",
@@ -237,13 +303,17 @@ def main(argv: list[str] | None = None) -> None:
     lines += ["", f"Best on validation: {best} ({best_score:.2f}); the card's one weight scores {card_score:.2f} there."]
     lines += ["", *per_class_section(results, prior, names)]
     lines += ["", *real_section(network, card, args.realdata)]
+    body_sets = {"synthetic val": list(synthetic_objects(load_split(args.data / "val.npz")))}
+    if real_objects(args.realdata):
+        body_sets["real (shared/realdata)"] = real_objects(args.realdata)
+    lines += ["", *body_axis_section(network, card, body_sets)]
     served = Segmenter(network, ModelCard.parse(card))
     latency = segment_latency(served, sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
     lines += [
         "",
         f"Cost on the request path (`Segmenter.segment`, 20 test clouds, median, {torch.get_num_threads()} threads): "
         f"orientation=up {latency['up']:.0f} ms, orientation=any {latency['any']:.0f} ms "
-        "(the six candidates share one mesh and run as one batch).",
+        "(the six candidates, or a mug's two along its body axis, share one mesh and run as one batch).",
     ]
     lines[2] = lines[2].replace("{elapsed:.0f}", f"{time.perf_counter() - t0:.0f}")  # the whole run's time
     text = "\n".join(lines) + "\n"

@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import Graph, Method
-from model.geometry.pose import check_class_weights
+from model.geometry.pose import BodyAxisRule, check_class_weights
 from model.geometry.resample import Upsample
 from model.threshold import LogitShift
 
@@ -31,6 +31,22 @@ class NeighbourhoodCard(BaseModel):
     graph: Graph = "delaunay"
 
 
+class BodyAxisCard(BaseModel):
+    """The classes whose up axis is found as their body's axis (``model.geometry.pose.body_axis``)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    classes: list[str]
+    max_ratio: float = Field(gt=0, le=1)
+    neighbours: int = Field(ge=3)
+
+    @field_validator("classes")
+    @classmethod
+    def _known_classes(cls, value: list[str]) -> list[str]:
+        BodyAxisRule(frozenset(value))  # raises, naming the unknown classes
+        return value
+
+
 class PoseCard(BaseModel):
     """The up-axis prior for ``orientation=any`` (``model.geometry.pose``)."""
 
@@ -41,6 +57,7 @@ class PoseCard(BaseModel):
     likelihood_weight: float = Field(gt=0)
     # class name -> that class's own weight (0: the prior alone), where bench/pose.py chose one
     class_likelihood_weight: dict[str, float] | None = None
+    body_axis: BodyAxisCard | None = None
 
     @field_validator("class_likelihood_weight")
     @classmethod

@@ -21,7 +21,7 @@ from model.classes import CLASSES
 from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_split
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
-from model.geometry.pose import LIKELIHOOD_WEIGHT, parse_class_weights, up_rank_counts
+from model.geometry.pose import LIKELIHOOD_WEIGHT, BodyAxisRule, parse_class_weights, up_rank_counts
 from model.geometry.resample import UPSAMPLE_METHODS
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
@@ -173,6 +173,14 @@ def _with_pose_weights(pose: dict, weights: dict[str, float]) -> dict:
     return out
 
 
+def _with_body_axis(pose: dict, rule: BodyAxisRule) -> dict:
+    """The card's pose prior with its body-axis classes replaced (removed when it names none)."""
+    out = {key: value for key, value in pose.items() if key != "body_axis"}
+    if rule.classes:
+        out["body_axis"] = {**rule.as_card(), "source": "model.geometry.pose.body_axis; chosen by bench/pose.py"}
+    return out
+
+
 # what export() measures or writes itself, and the metrics, which must be measured again
 _MEASURED = {"name", "version", "file", "classes", "points", "k", "inputs", "outputs", "torch_version", "exported_at"}
 _MEASURED |= {"export_check", "pt2_file", "pt2_sha256", "sha256", "metrics"}
@@ -186,13 +194,15 @@ def rescript(
     end_segment: EndSegment | None = None,
     upsample: str | None = None,
     pose_weights: dict[str, float] | None = None,
+    body_axis: BodyAxisRule | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
-    segment classes (``end_segment``, none when empty), upsampling (``upsample``) or per-class
-    up-axis weights (``pose_weights``, none when empty), not to what it learnt."""
+    segment classes (``end_segment``, none when empty), upsampling (``upsample``), per-class
+    up-axis weights (``pose_weights``, none when empty) or body-axis classes (``body_axis``),
+    not to what it learnt. None keeps what the card holds."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
@@ -208,6 +218,10 @@ def rescript(
         if "pose" not in fields:
             raise SystemExit(f"{weights}: the card has no pose prior to weigh; export the checkpoint with --data instead")
         fields["pose"] = _with_pose_weights(fields["pose"], pose_weights)
+    if body_axis is not None:
+        if "pose" not in fields:
+            raise SystemExit(f"{weights}: the card has no pose prior; export the checkpoint with --data instead")
+        fields["pose"] = _with_body_axis(fields["pose"], body_axis)
     card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
     print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
     print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
@@ -267,7 +281,18 @@ def main(argv: list[str] | None = None) -> None:
         "such as knife=0 (0: the prior alone; chosen with bench/pose.py, docs/pose.md); 'none' for the card's one weight "
         "for every class; default: none for a checkpoint, the card's for exported weights",
     )
+    parser.add_argument(
+        "--body-axis",
+        default=None,
+        help="classes whose up axis, for orientation=any, is found as their body's axis of revolution, NAME,... such as "
+        "mug (chosen with bench/pose.py, docs/pose.md); 'none' for no class; default: none for a checkpoint, the card's "
+        "for exported weights",
+    )
     args = parser.parse_args(argv)
+    try:  # None: not given; no classes: "none"
+        body_axis = None if args.body_axis is None else BodyAxisRule.parse("" if args.body_axis == "none" else args.body_axis)
+    except ValueError as exc:
+        parser.error(f"--body-axis {args.body_axis!r}: {exc}; give class names such as mug, or none")
     try:  # None: not given; no classes: "none"
         pose_weights = None if args.pose_weights is None else parse_class_weights("" if args.pose_weights == "none" else args.pose_weights)
     except ValueError as exc:
@@ -285,7 +310,7 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as exc:
         parser.error(f"--end-segment {args.end_segment!r}: {exc}; give class names such as knife, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights)
+        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -311,7 +336,9 @@ def main(argv: list[str] | None = None) -> None:
         },
         "upsample": args.upsample or TRAINING_UPSAMPLE,
         "dataset_seed": config["dataset_seed"],
-        "pose": _with_pose_weights(pose_prior(args.data, config["dataset_seed"]), pose_weights or {}),
+        "pose": _with_body_axis(
+            _with_pose_weights(pose_prior(args.data, config["dataset_seed"]), pose_weights or {}), body_axis or BodyAxisRule(frozenset())
+        ),
     }
     if smoothing is not None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}

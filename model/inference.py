@@ -109,6 +109,13 @@ class Segmenter:
             out = self.end_segment.apply(out, points, class_id)
         return out
 
+    def sample(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The card's count of points drawn from an upload, as sent and in the unit sphere: what
+        every later step sees (``bench/`` reads it to study the pose rule object by object)."""
+        sampled, _ = resample(points, self.points, self.upsample)
+        unit, _, _ = normalize_points(sampled, np.float64)  # float32 only once in the network frame
+        return sampled, unit
+
     @torch.inference_mode()
     def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1) -> Segmentation:
         """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
@@ -121,12 +128,11 @@ class Segmenter:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         maps = served_views(views)
         t0 = time.perf_counter()
-        sampled, _ = resample(points, self.points, self.upsample)
-        unit, _, _ = normalize_points(sampled, np.float64)  # float32 only once in the network frame
+        sampled, unit = self.sample(points)
         if orientation == "up":
             frames, ups = apply_views(to_network_frame(unit), maps), np.array([[0.0, 0.0, 1.0]])
         else:
-            frames, ups = candidate_frames(unit)
+            frames, ups = candidate_frames(unit, self.up_prior.candidates(unit, class_id))
         t1 = time.perf_counter()
         # Mesh neighbourhoods depend on distances only, so one serves every pose and view.
         nb = neighbourhood(frames[0], self.k, self.method, self.alpha, self.graph)

@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 from model.geometry.end_segment import EndSegment
-from model.geometry.pose import parse_class_weights
+from model.geometry.pose import BodyAxisRule, parse_class_weights
 from model.threshold import LogitShift
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -33,3 +33,7 @@ def test_make_export_serves_the_shipped_end_segment():
 
 def test_make_export_serves_the_shipped_up_axis_weights():
     assert parse_class_weights(makefile_default("POSE_WEIGHTS")) == CARD["pose"].get("class_likelihood_weight", {})
+
+
+def test_make_export_serves_the_shipped_body_axis_classes():
+    assert BodyAxisRule.parse(makefile_default("BODY_AXIS")) == BodyAxisRule.from_card(CARD["pose"].get("body_axis"))

@@ -7,6 +7,12 @@ principal axes are the candidates. The network labels the cloud once per candida
 and the candidate is chosen by how confident those labels are, weighed against how often each
 principal axis is the up axis for the class in the training split. Everything here is a function
 of the cloud's shape, not its pose, so the answer does not depend on how the cloud was turned.
+
+A principal axis is only near the up axis where the handle tilts it: on real mugs it is a median
+12 degrees off, and a mug turned upright along it keeps that tilt. A mug's body is a surface of
+revolution, whose normals are all square to its axis, so for the classes the card names the
+direction least present in the surface normals is the up axis itself (``body_axis``), and the
+two ways along it are the only candidates, when the normals single it out clearly enough.
 """
 
 from __future__ import annotations
@@ -15,16 +21,65 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from model.classes import CLASSES, NUM_CLASSES, parse_class_values, require_class_names
+from model.classes import CLASSES, NUM_CLASSES, parse_class_values, require_class_names, resolve_class
 from model.geometry.normalize import to_network_frame
+from model.geometry.surface_graph import plane_normals
 
 CANDIDATES = 6
 # Weight of the labels' mean log-confidence against the log prior of the principal axis, written
 # into the card at export; chosen on the validation split in random SO(3) poses (bench/pose.py
 # prints the sweep, docs/pose.md records it). The served value is the card's.
 LIKELIHOOD_WEIGHT = 300.0
+# Neighbours each surface normal is fitted to (body_axis): 40 of the network's 2,048 points smooth
+# a voxel map's steps; and the largest ratio of the normal scatter's two least eigenvalues at
+# which the body axis is trusted. Both chosen on validation and real mugs (bench/pose.py).
+BODY_AXIS_NEIGHBOURS = 40
+BODY_AXIS_MAX_RATIO = 0.75
+
+
+@dataclass(frozen=True)
+class BodyAxisRule:
+    """The classes whose up axis is their body's axis of revolution (a mug's), and how clear that
+    axis must be to replace the principal-axis candidates (``body_axis``); the card's
+    ``pose.body_axis``, export's ``--body-axis``."""
+
+    classes: frozenset[str]
+    max_ratio: float = BODY_AXIS_MAX_RATIO
+    neighbours: int = BODY_AXIS_NEIGHBOURS
+
+    def __post_init__(self) -> None:
+        require_class_names(self.classes, "body axis")
+        if not 0.0 < self.max_ratio <= 1.0:
+            raise ValueError(f"body-axis max_ratio must be in (0, 1] (1: always), got {self.max_ratio}")
+        if self.neighbours < 3:
+            raise ValueError(f"body-axis neighbours must be 3 or more to fit a plane, got {self.neighbours}")
+
+    @classmethod
+    def parse(cls, text: str) -> BodyAxisRule:
+        """``mug`` or ``mug,bottle`` (names or ids), as export's ``--body-axis`` takes it, with
+        the chosen ratio and neighbours; an empty text names no class. ValueError names what is
+        wrong."""
+        return cls(frozenset(resolve_class(part.strip()).name for part in text.split(",") if part.strip()))
+
+    @classmethod
+    def from_card(cls, section: Mapping | None) -> BodyAxisRule | None:
+        """The card's ``pose.body_axis``, or None where it names no class."""
+        if not section or not section.get("classes"):
+            return None
+        return cls(frozenset(section["classes"]), float(section["max_ratio"]), int(section["neighbours"]))
+
+    def as_card(self) -> dict:
+        return {"classes": sorted(self.classes), "max_ratio": self.max_ratio, "neighbours": self.neighbours}
+
+    def axis(self, unit: np.ndarray, class_id: int) -> np.ndarray | None:
+        """The cloud's body axis for a class this rule names, when it is clear enough; else None."""
+        if CLASSES[class_id].name not in self.classes:
+            return None
+        axis, ratio = body_axis(unit, self.neighbours)
+        return axis if ratio <= self.max_ratio else None
 
 
 @dataclass(frozen=True)
@@ -38,6 +93,8 @@ class UpPrior:
     # class name -> its own weight, where one was chosen for the class (bench/pose.py): a knife
     # rests on its flat side, so its prior is nearly certain, while a mug's up axis needs the labels
     class_weights: Mapping[str, float] = field(default_factory=dict)
+    # the classes whose up axis is their body's axis of revolution (None: no class)
+    body_axis: BodyAxisRule | None = None
 
     def __post_init__(self) -> None:
         check_class_weights(self.class_weights)
@@ -56,17 +113,29 @@ class UpPrior:
             share_range=np.array([shares[c.name] for c in CLASSES], dtype=np.float64) if shares and with_share else None,
             weight=float(pose.get("likelihood_weight", LIKELIHOOD_WEIGHT)),
             class_weights={name: float(w) for name, w in (pose.get("class_likelihood_weight") or {}).items()},
+            body_axis=BodyAxisRule.from_card(pose.get("body_axis")),
         )
+
+    def candidates(self, unit: np.ndarray, class_id: int) -> np.ndarray:
+        """(C, 3) up candidates for a cloud in the unit sphere: the two ways along its body axis
+        for a class the card names, when the axis is clear (``body_axis``); else the six signed
+        principal axes (``up_candidates``)."""
+        axis = None if self.body_axis is None else self.body_axis.axis(unit, class_id)
+        return up_candidates(unit) if axis is None else np.stack([axis, -axis])
 
     def weight_for(self, class_id: int) -> float:
         """The weight the card serves for a class: its own where it has one, else the default."""
         return float(self.class_weights.get(CLASSES[class_id].name, self.weight))
 
     def choose(self, probabilities: np.ndarray, class_id: int, weight: float | None = None) -> int:
-        """The candidate kept for a class; ``weight`` overrides the card's (a sweep's)."""
+        """The candidate kept for a class; ``weight`` overrides the card's (a sweep's).
+        ``probabilities`` has a row per candidate (``candidates``): the six principal axes
+        weigh the class's prior; the two ways along a body axis have none, since the training
+        split says nothing about which way up an unseen mug lies."""
         weight = self.weight_for(class_id) if weight is None else weight
         share = None if self.share_range is None else (float(self.share_range[class_id, 0]), float(self.share_range[class_id, 1]))
-        return choose_up(probabilities, self.rank_counts[class_id], weight, share)
+        counts = self.rank_counts[class_id] if len(probabilities) == CANDIDATES else np.zeros(len(probabilities) // 2)
+        return choose_up(probabilities, counts, weight, share)
 
 
 def check_class_weights(weights: Mapping[str, float]) -> None:
@@ -109,10 +178,27 @@ def rotation_to_z(up: np.ndarray) -> np.ndarray:
     return Rotation.align_vectors([[0.0, 0.0, 1.0]], [np.asarray(up, dtype=np.float64)])[0].as_matrix()
 
 
-def candidate_frames(unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For a cloud in the unit sphere: (6, N, 3) float32 network inputs, one per up candidate,
-    each turned upright and to the canonical yaw, and the (6, 3) candidates themselves."""
-    ups = up_candidates(unit)
+def body_axis(points: np.ndarray, k: int = BODY_AXIS_NEIGHBOURS) -> tuple[np.ndarray, float]:
+    """The unit direction least present in the cloud's surface normals, and how clearly: the
+    ratio of the two least eigenvalues of the normals' scatter (0 for a bare cylinder's side, 1
+    where no direction stands out, as on a sphere or a cube).
+
+    On a surface of revolution every side normal is square to the axis, so the axis is the
+    direction the normals avoid; a mug's bottom and handle only blur it. The normals are local
+    plane fits (``model.geometry.surface_graph.plane_normals``), whose signs do not matter here.
+    """
+    q = np.ascontiguousarray(points, dtype=np.float64)
+    _, near = cKDTree(q).query(q, min(k, len(q)))
+    normals = plane_normals(q, np.ascontiguousarray(near, dtype=np.int64))
+    values, vectors = np.linalg.eigh(normals.T @ normals)
+    return vectors[:, 0], float(values[0] / max(values[1], 1e-12))
+
+
+def candidate_frames(unit: np.ndarray, ups: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """For a cloud in the unit sphere: (C, N, 3) float32 network inputs, one per up candidate,
+    each turned upright and to the canonical yaw, and the (C, 3) candidates themselves (``ups``,
+    or by default the six of ``up_candidates``)."""
+    ups = up_candidates(unit) if ups is None else np.asarray(ups, dtype=np.float64)
     frames = np.stack([to_network_frame(unit @ rotation_to_z(u).T) for u in ups])
     return frames, ups
 

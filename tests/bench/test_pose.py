@@ -49,3 +49,21 @@ def test_a_forward_pass_seen_before_is_answered_from_memory():
     a = (torch.ones(1, 3, 4), torch.zeros(1, dtype=torch.int64), torch.zeros(1, 4, 2, dtype=torch.int64))
     b = (torch.zeros(1, 3, 4), *a[1:])
     assert memo(*a) == memo(*a) == 12 and memo(*b) == 0 and len(calls) == 2
+
+
+def test_the_body_axis_runs_score_each_object_with_and_without_it(tmp_path):
+    """Each object once with the principal axes and once per neighbour count with the body axis,
+    its ratio beside it, so the section can pick between the runs at any largest ratio."""
+    pose = load_bench("pose")
+    from model.evaluation.protocols import synthetic_objects
+    from model.weights import DEFAULT_WEIGHTS, load_torchscript
+
+    build_dataset(tmp_path, seed=0, per_class=7, variants=False)
+    mugs = [o for o in synthetic_objects(load_split(tmp_path / "val.npz")) if o.class_id == 4][:2]
+    network, card = load_torchscript(DEFAULT_WEIGHTS)
+    runs = pose.body_axis_runs(network, card, mugs, "mug")
+    assert set(runs) == {None, *pose.BODY_NEIGHBOURS}
+    assert np.isnan(runs[None][1]).all() and runs[None][0].shape == (len(mugs),)
+    for k in pose.BODY_NEIGHBOURS:
+        ious, ratios = runs[k]
+        assert ((ious >= 0) & (ious <= 100)).all() and ((ratios > 0) & (ratios <= 1)).all()

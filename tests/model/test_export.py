@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from model.export import example_inputs, export, main, training_lineage
+from model.geometry.pose import BODY_AXIS_MAX_RATIO, BodyAxisRule
 from model.inference import Segmenter
 from model.network.dgcnn import DGCNNPartSeg
 from model.weights import WeightsError, load_torchscript
@@ -143,3 +144,20 @@ def test_per_class_up_axis_weights_are_recorded_in_the_card_and_none_removes_the
 def test_per_class_up_axis_weights_need_a_card_with_a_pose_prior(random_weights, tmp_path):
     with pytest.raises(SystemExit, match="no pose prior"):
         main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--pose-weights", "knife=0"])
+
+
+def test_body_axis_classes_are_recorded_in_the_pose_prior_and_none_removes_them(tmp_path, capsys):
+    posed, axed, cleared = tmp_path / "posed.pt", tmp_path / "axed.pt", tmp_path / "cleared.pt"
+    torch.manual_seed(0)
+    pose = {"up_rank_counts": {"mug": [1, 2, 9]}, "likelihood_weight": 300.0, "source": "a test"}
+    export(DGCNNPartSeg().eval(), posed, {"neighbourhood": {"method": "mesh", "alpha": 2.0}, "pose": pose})
+    main([str(posed), "--out", str(axed), "--version", "9.9.9", "--body-axis", "mug"])
+    section = json.loads(axed.with_suffix(".json").read_text())["pose"]["body_axis"]
+    assert section["classes"] == ["mug"] and section["max_ratio"] == BODY_AXIS_MAX_RATIO
+    assert Segmenter.from_file(axed).up_prior.body_axis == BodyAxisRule(frozenset({"mug"}))
+    main([str(axed), "--out", str(cleared), "--version", "9.9.10", "--body-axis", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["pose"] == pose
+    assert Segmenter.from_file(cleared).up_prior.body_axis is None
+    with pytest.raises(SystemExit):
+        main([str(posed), "--out", str(tmp_path / "bad.pt"), "--body-axis", "cup"])
+    assert "class names such as mug" in capsys.readouterr().err

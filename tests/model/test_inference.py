@@ -245,3 +245,22 @@ def test_a_knife_in_an_unknown_pose_rests_on_its_flat_side_however_sure_the_labe
     assert shipped.up_prior.weight_for(knife) < shipped.up_prior.weight_for(mug)
     assert shipped.up_prior.choose(probabilities, knife) in (0, 1)  # the thinnest axis, up or down
     assert shipped.up_prior.choose(probabilities, knife, weight=shipped.up_prior.weight) >= 2
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_mug_in_an_unknown_pose_is_turned_upright_along_its_body_axis(shipped, mug, seed):
+    """The card finds a mug's up axis as its body's axis (docs/pose.md): the example mug's handle
+    tilts its principal axes well off its up axis, and a principal candidate keeps that tilt."""
+    points, truth = mug
+    assert "mug" in shipped.up_prior.body_axis.classes
+    turn = Rotation.random(random_state=seed).as_matrix()
+    seg = shipped.segment((points @ turn.T).astype(np.float32), 4, orientation="any")
+    assert abs(np.dot(seg.up, turn @ [0, 0, 1])) > np.cos(np.radians(5))
+    assert object_iou(seg.labels, truth).mean > 0.85
+
+
+def test_a_card_naming_an_unknown_body_axis_class_is_refused(shipped):
+    card = shipped.card.as_dict()
+    card["pose"]["body_axis"] = {"classes": ["cup"], "max_ratio": 0.75, "neighbours": 40}
+    with pytest.raises(CardError, match="unknown classes"):
+        ModelCard.parse(card)

@@ -4,7 +4,9 @@ from scipy.spatial.transform import Rotation
 
 from model.geometry.normalize import to_network_frame
 from model.geometry.pose import (
+    BodyAxisRule,
     UpPrior,
+    body_axis,
     candidate_frames,
     choose_up,
     parse_class_weights,
@@ -95,3 +97,54 @@ def test_per_class_weights_are_read_by_name_or_id_and_bad_ones_are_refused():
             parse_class_weights(bad)
     with pytest.raises(ValueError, match="unknown classes"):
         UpPrior(np.zeros((6, 3)), class_weights={"Knife": 0.0})  # a card holds names as the class table spells them
+
+
+def _cup(rng, n=2000):
+    """A mug's outer surface without its handle: the side of a cylinder about z and its base."""
+    side = int(n * 0.8)
+    angle = rng.uniform(0, 2 * np.pi, n)
+    radius = np.where(np.arange(n) < side, 0.4, 0.4 * np.sqrt(rng.uniform(0, 1, n)))
+    height = np.where(np.arange(n) < side, rng.uniform(0, 1, n), 0.0)
+    return np.column_stack([radius * np.cos(angle), radius * np.sin(angle), height])
+
+
+def _sphere(rng, n=2000):
+    pts = rng.standard_normal((n, 3))
+    return pts / np.linalg.norm(pts, axis=1, keepdims=True)
+
+
+def test_the_body_axis_is_the_direction_the_normals_avoid_in_any_pose(rng):
+    turn = Rotation.random(random_state=5).as_matrix()
+    axis, ratio = body_axis(_cup(rng) @ turn.T)
+    # the base (a fifth of the points) is all the weight the normals put on the axis: 0.2 / (0.8 / 2)
+    assert abs(axis @ (turn @ [0, 0, 1])) > np.cos(np.radians(2)) and ratio == pytest.approx(0.5, abs=0.05)
+    assert body_axis(_sphere(rng))[1] > 0.8  # no direction stands out
+
+
+def test_a_named_class_with_a_clear_body_axis_has_only_the_two_ways_along_it_as_candidates(rng):
+    rule = BodyAxisRule(frozenset({"mug"}))
+    prior = UpPrior(np.tile([0, 0, 50], (6, 1)), body_axis=rule)
+    cup, sphere = _cup(rng), _sphere(rng)
+    ups = prior.candidates(cup, 4)
+    assert ups.shape == (2, 3) and np.allclose(ups[0], -ups[1]) and abs(ups[0][2]) > np.cos(np.radians(2))
+    assert prior.candidates(cup, 0).shape == (6, 3)  # a bottle: the rule does not name it
+    assert prior.candidates(sphere, 4).shape == (6, 3)  # no clear axis: the principal axes
+    assert rule.axis(sphere, 4) is None and rule.axis(cup, 3) is None
+    frames, given = candidate_frames(cup, ups)
+    assert frames.shape == (2, len(cup), 3) and np.array_equal(given, ups)
+    probs = np.full((2, 100), 0.6)
+    probs[1] = 0.99
+    assert prior.choose(probs, 4) == 1  # no principal-axis prior for the two ways along a body axis
+
+
+def test_body_axis_rules_are_read_from_text_and_cards_and_bad_ones_are_refused():
+    rule = BodyAxisRule.parse("mug, 0")
+    assert rule.classes == {"mug", "bottle"} and BodyAxisRule.parse("").classes == frozenset()
+    assert BodyAxisRule.from_card(rule.as_card()) == rule
+    assert BodyAxisRule.from_card(None) is None and BodyAxisRule.from_card({"classes": []}) is None
+    with pytest.raises(ValueError, match="unknown class"):
+        BodyAxisRule.parse("cup")
+    with pytest.raises(ValueError, match="max_ratio"):
+        BodyAxisRule(frozenset({"mug"}), max_ratio=0.0)
+    with pytest.raises(ValueError, match="neighbours"):
+        BodyAxisRule(frozenset({"mug"}), neighbours=2)
