@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -38,7 +39,7 @@ from model.data.cache import cached_subsets, take_subsets
 from model.data.dataset import load_split, make_variant
 from model.data.realdata import DEFAULT_ROOT
 from model.evaluation.predict import candidate_probabilities
-from model.evaluation.protocols import real_objects, score_protocol, sent_objects, synthetic_objects
+from model.evaluation.protocols import ProtocolScores, real_objects, score_protocol, sent_objects, synthetic_objects
 from model.geometry.pose import BodyAxisRule, UpPrior, body_axis
 from model.inference import Segmenter
 from model.metrics import object_iou, object_ious, summarize
@@ -49,6 +50,7 @@ WEIGHTS = (0.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 BODY_CLASSES = ("bottle", "mug")
 BODY_NEIGHBOURS = (20, 40)
 BODY_RATIOS = (0.5, 0.6, 0.7, 0.75, 0.8, 0.9, 1.0)
+SLACKS = (0.0, 0.1, 0.2, 0.3, 0.5)
 VAL_SO3_SEED = 4321
 # a class keeps the card's one weight unless its own beats it by this much on validation: with 30
 # objects a class, one object more or less on the right axis moves a class mIoU by about 1-2
@@ -79,7 +81,7 @@ def chosen_scores(ious: np.ndarray, probs: np.ndarray, class_ids: np.ndarray, pr
     rows = np.arange(len(ious))
     used = prior if share else UpPrior(prior.rank_counts)
     if weight is None:
-        used = UpPrior(np.zeros_like(prior.rank_counts), used.share_range)
+        used = replace(used, rank_counts=np.zeros_like(prior.rank_counts))
     pick = [used.choose(p, int(c), 1.0 if weight is None else weight) for p, c in zip(probs, class_ids, strict=True)]
     return summarize(ious[rows, pick], class_ids)
 
@@ -167,6 +169,28 @@ class MemoForward:
         return self.seen[key]
 
 
+def section_head(title: str, text: str, columns: list[str]) -> list[str]:
+    """A section's title, its paragraph and its table's header, as Markdown lines."""
+    return [f"## {title}", "", text, "", "| " + " | ".join(columns) + " |", "|---" * len(columns) + "|"]
+
+
+def served_any_pose(network, card: dict, objects: list, variants: dict[float, Callable[[UpPrior], UpPrior]]) -> dict[float, ProtocolScores]:
+    """The objects sent as ``any_pose`` through the served path (logit shift, smoothing and end
+    segment included) once per variant of the card's up-axis rule, each forward pass run once."""
+    served = Segmenter(network, ModelCard.parse(card), MemoForward(network))
+    base = served.up_prior
+    out = {}
+    for key, vary in variants.items():
+        served.up_prior = vary(base)
+        out[key] = score_protocol(served, objects, "any_pose", progress=False)
+    return out
+
+
+def end_cells(runs: dict[float, ProtocolScores], name: str) -> list[str]:
+    """A class's mIoU and end accuracy in each run, as table cells."""
+    return [f"{r.scores.per_class[name]:.2f} ({r.end_accuracy[name]:.1f} %)" for r in runs.values()]
+
+
 def real_section(network, card: dict, root: Path) -> list[str]:
     """The real objects of ``../shared/realdata`` sent as ``any_pose`` through the served path
     (logit shift, smoothing and end segment included), each class at each weight: the voxel
@@ -174,26 +198,43 @@ def real_section(network, card: dict, root: Path) -> list[str]:
     objects = real_objects(root)
     if not objects:
         return [f"(no real objects at {root}: the real-object sweep is skipped)"]
-    served = Segmenter(network, ModelCard.parse(card), MemoForward(network))
-    base = served.up_prior
-    scores = {}
-    for w in WEIGHTS:
-        served.up_prior = replace(base, class_weights=dict.fromkeys(class_names(), w))
-        scores[w] = score_protocol(served, objects, "any_pose", progress=False)
+    scores = served_any_pose(
+        network, card, objects, {w: lambda p, w=w: replace(p, class_weights=dict.fromkeys(class_names(), w)) for w in WEIGHTS}
+    )
     present = list(scores[WEIGHTS[0]].scores.per_class)
-    lines = [
-        "## Real objects",
-        "",
+    lines = section_head(
+        "Real objects",
         "`../shared/realdata` sent as the `any_pose` protocol sends them (`graspseg-evaluate --protocols any_pose`), "
         "served with the card's logit shift, smoothing and end segment, every class at each weight; mIoU, and the "
         "share of objects whose graspable part is on the right end or side.",
-        "",
-        "| class | " + " | ".join(f"{w:g}" for w in WEIGHTS) + " |",
-        "|---" * (len(WEIGHTS) + 1) + "|",
-    ]
+        ["class", *(f"{w:g}" for w in WEIGHTS)],
+    )
     for name in present:
-        cells = [f"{scores[w].scores.per_class[name]:.2f} ({scores[w].end_accuracy[name]:.1f} %)" for w in WEIGHTS]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(f"| {name} | " + " | ".join(end_cells(scores, name)) + " |")
+    return lines
+
+
+def slack_section(results: dict, prior: UpPrior, network, card: dict, real: list, names: list[str]) -> list[str]:
+    """The share rule's slack: each class at each slack on validation (the network alone, the
+    card's weights, the six principal axes) and, when there, the real objects sent as ``any_pose``
+    through the served path; the test SO(3) gmIoU beside, only read."""
+    scored = {m: served_scores(results, replace(prior, share_slack=m)) for m in SLACKS}
+    lines = section_head(
+        "The share rule's slack",
+        "How far past the training split's graspable-share range a candidate still counts as inside "
+        "(`graspable_share_slack`: the least share times 1 - slack, the greatest times 1 + slack). Validation class "
+        "mIoU with the card's weights, the network alone among the six principal axes; the real objects served as "
+        "`any_pose` (mIoU, and the end right); the test SO(3) gmIoU is only read.",
+        ["objects", "class", *(f"{m:g}" for m in SLACKS)],
+    )
+    for name in names:
+        lines.append(f"| validation, SO(3) | {name} | " + " | ".join(f"{scored[m][0].per_class[name]:.2f}" for m in SLACKS) + " |")
+    lines.append("| validation, SO(3) | gmIoU | " + " | ".join(f"{scored[m][0].gmiou:.2f}" for m in SLACKS) + " |")
+    lines.append("| test, SO(3) (read only) | gmIoU | " + " | ".join(f"{scored[m][-1].gmiou:.2f}" for m in SLACKS) + " |")
+    if real:
+        runs = served_any_pose(network, card, real, {m: lambda p, m=m: replace(p, share_slack=m) for m in SLACKS})
+        for name in runs[SLACKS[0]].scores.per_class:
+            lines.append(f"| real (shared/realdata) | {name} | " + " | ".join(end_cells(runs, name)) + " |")
     return lines
 
 
@@ -219,17 +260,14 @@ def body_axis_section(network, card: dict, object_sets: dict[str, list]) -> list
     """The classes with a body of revolution sent as ``any_pose``, served with the principal-axis
     candidates and with the body axis at each neighbour count and largest ratio: whether the body
     axis replaces the principal axes (export's ``--body-axis``) is chosen from this table."""
-    lines = [
-        "## The body axis",
-        "",
+    lines = section_head(
+        "The body axis",
         "Bottles and mugs sent as the `any_pose` protocol sends them, through the served path; class mIoU with the "
         "six principal-axis candidates, and with the two ways along the body axis (`model.geometry.pose.body_axis`) "
         "wherever its ratio is at most the column's (`max_ratio`; 1: always), normals fitted to `k` neighbours. "
         "The share of objects that take the body axis is in brackets.",
-        "",
-        "| objects | class | k | principal axes | " + " | ".join(f"{r:g}" for r in BODY_RATIOS) + " |",
-        "|---" * (len(BODY_RATIOS) + 4) + "|",
-    ]
+        ["objects", "class", "k", "principal axes", *(f"{r:g}" for r in BODY_RATIOS)],
+    )
     for label, objects in object_sets.items():
         for c in CLASSES:
             if c.name not in BODY_CLASSES:
@@ -270,9 +308,10 @@ def main(argv: list[str] | None = None) -> None:
         "",
         f"Made by `python bench/pose.py --weights {shown(args.weights)}` (weights sha256 {card['sha256'][:16]}…), "
         "{elapsed:.0f} s on two CPU cores. gmIoU in percent; the validation split is put in random "
-        f"poses with seed {VAL_SO3_SEED}. The card serves weight {prior.weight:g} with the share rule, and their own weights to "
+        f"poses with seed {VAL_SO3_SEED}. The card serves weight {prior.weight:g} with the share rule (slack "
+        f"{prior.share_slack:g}), and their own weights to "
         f"`{spec(dict(prior.class_weights))}` (model.geometry.pose, docs/model.md says why); {body_spec(prior)}. Rules are "
-        "chosen on validation (and on the real objects, last two tables); the test column is only read. Every row of the "
+        "chosen on validation (and on the real objects, the last three tables); the test column is only read. Every row of the "
         "first two tables is the network alone (no logit shift or smoothing), choosing among the six principal axes.",
         "",
         "| rule | " + " | ".join(results) + " | test, SO(3): " + ", ".join(names) + " |",
@@ -303,9 +342,11 @@ def main(argv: list[str] | None = None) -> None:
     lines += ["", f"Best on validation: {best} ({best_score:.2f}); the card's one weight scores {card_score:.2f} there."]
     lines += ["", *per_class_section(results, prior, names)]
     lines += ["", *real_section(network, card, args.realdata)]
+    real = real_objects(args.realdata)
+    lines += ["", *slack_section(results, prior, network, card, real, names)]
     body_sets = {"synthetic val": list(synthetic_objects(load_split(args.data / "val.npz")))}
-    if real_objects(args.realdata):
-        body_sets["real (shared/realdata)"] = real_objects(args.realdata)
+    if real:
+        body_sets["real (shared/realdata)"] = real
     lines += ["", *body_axis_section(network, card, body_sets)]
     served = Segmenter(network, ModelCard.parse(card))
     latency = segment_latency(served, sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})

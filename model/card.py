@@ -58,6 +58,8 @@ class PoseCard(BaseModel):
     # class name -> that class's own weight (0: the prior alone), where bench/pose.py chose one
     class_likelihood_weight: dict[str, float] | None = None
     body_axis: BodyAxisCard | None = None
+    # how far past graspable_share_range a candidate still counts as inside (model.geometry.pose)
+    graspable_share_slack: float = Field(0.0, ge=0, lt=1)
 
     @field_validator("class_likelihood_weight")
     @classmethod

@@ -21,7 +21,7 @@ from model.classes import CLASSES
 from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_split
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
-from model.geometry.pose import LIKELIHOOD_WEIGHT, BodyAxisRule, parse_class_weights, up_rank_counts
+from model.geometry.pose import LIKELIHOOD_WEIGHT, SHARE_SLACK, BodyAxisRule, check_share_slack, parse_class_weights, up_rank_counts
 from model.geometry.resample import UPSAMPLE_METHODS
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
@@ -102,9 +102,10 @@ def export(
     return card
 
 
-def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
+def pose_prior(data_dir: Path, dataset_seed: int, share_slack: float | None = None) -> dict:
     """The card's up-axis prior for ``orientation=any``, counted on the training split the
-    network was trained on (model.geometry.pose.up_rank_counts)."""
+    network was trained on (model.geometry.pose.up_rank_counts), with the graspable-share slack
+    (``SHARE_SLACK`` unless given)."""
     path = data_dir / "train.npz"
     if not path.exists():
         raise SystemExit(f"no training split at {path}: run `graspseg-dataset --out {data_dir}` first")
@@ -118,6 +119,7 @@ def pose_prior(data_dir: Path, dataset_seed: int) -> dict:
         "up_rank_counts": {c.name: [int(v) for v in counts[c.id]] for c in CLASSES},
         "graspable_share_range": shares,
         "likelihood_weight": LIKELIHOOD_WEIGHT,
+        "graspable_share_slack": SHARE_SLACK if share_slack is None else share_slack,
         "source": f"principal axis nearest +z in the {len(split)} training clouds (model.geometry.pose)",
     }
 
@@ -195,14 +197,16 @@ def rescript(
     upsample: str | None = None,
     pose_weights: dict[str, float] | None = None,
     body_axis: BodyAxisRule | None = None,
+    share_slack: float | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
     segment classes (``end_segment``, none when empty), upsampling (``upsample``), per-class
-    up-axis weights (``pose_weights``, none when empty) or body-axis classes (``body_axis``),
-    not to what it learnt. None keeps what the card holds."""
+    up-axis weights (``pose_weights``, none when empty), body-axis classes (``body_axis``) or
+    graspable-share slack (``share_slack``), not to what it learnt. None keeps what the card
+    holds."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
@@ -222,6 +226,10 @@ def rescript(
         if "pose" not in fields:
             raise SystemExit(f"{weights}: the card has no pose prior; export the checkpoint with --data instead")
         fields["pose"] = _with_body_axis(fields["pose"], body_axis)
+    if share_slack is not None:
+        if "pose" not in fields:
+            raise SystemExit(f"{weights}: the card has no pose prior; export the checkpoint with --data instead")
+        fields["pose"] = {**fields["pose"], "graspable_share_slack": share_slack}
     card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
     print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
     print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
@@ -288,7 +296,20 @@ def main(argv: list[str] | None = None) -> None:
         "mug (chosen with bench/pose.py, docs/pose.md); 'none' for no class; default: none for a checkpoint, the card's "
         "for exported weights",
     )
+    parser.add_argument(
+        "--share-slack",
+        type=float,
+        default=None,
+        help="how far past the training split's graspable-share range an up candidate for orientation=any still counts "
+        f"as inside, a share of each end in [0, 1) (chosen with bench/pose.py, docs/pose.md); default: {SHARE_SLACK:g} "
+        "for a checkpoint, the card's for exported weights",
+    )
     args = parser.parse_args(argv)
+    if args.share_slack is not None:
+        try:
+            check_share_slack(args.share_slack)
+        except ValueError as exc:
+            parser.error(f"--share-slack {args.share_slack}: {exc}")
     try:  # None: not given; no classes: "none"
         body_axis = None if args.body_axis is None else BodyAxisRule.parse("" if args.body_axis == "none" else args.body_axis)
     except ValueError as exc:
@@ -310,7 +331,7 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as exc:
         parser.error(f"--end-segment {args.end_segment!r}: {exc}; give class names such as knife, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis)
+        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis, args.share_slack)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -337,7 +358,8 @@ def main(argv: list[str] | None = None) -> None:
         "upsample": args.upsample or TRAINING_UPSAMPLE,
         "dataset_seed": config["dataset_seed"],
         "pose": _with_body_axis(
-            _with_pose_weights(pose_prior(args.data, config["dataset_seed"]), pose_weights or {}), body_axis or BodyAxisRule(frozenset())
+            _with_pose_weights(pose_prior(args.data, config["dataset_seed"], args.share_slack), pose_weights or {}),
+            body_axis or BodyAxisRule(frozenset()),
         ),
     }
     if smoothing is not None:

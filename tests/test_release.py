@@ -37,3 +37,7 @@ def test_make_export_serves_the_shipped_up_axis_weights():
 
 def test_make_export_serves_the_shipped_body_axis_classes():
     assert BodyAxisRule.parse(makefile_default("BODY_AXIS")) == BodyAxisRule.from_card(CARD["pose"].get("body_axis"))
+
+
+def test_make_export_serves_the_shipped_share_slack():
+    assert float(makefile_default("SHARE_SLACK")) == CARD["pose"]["graspable_share_slack"]

@@ -38,6 +38,11 @@ LIKELIHOOD_WEIGHT = 300.0
 # which the body axis is trusted. Both chosen on validation and real mugs (bench/pose.py).
 BODY_AXIS_NEIGHBOURS = 40
 BODY_AXIS_MAX_RATIO = 0.75
+# How far past the training split's graspable-share range a candidate may fall and still count as
+# inside (a share of each end: the least share times 1 - slack, the greatest times 1 + slack): the
+# range is the least and greatest of 140 training objects, and an unseen headband or handle falls
+# just outside it often enough. Chosen on validation and the real objects (bench/pose.py).
+SHARE_SLACK = 0.2
 
 
 @dataclass(frozen=True)
@@ -95,9 +100,12 @@ class UpPrior:
     class_weights: Mapping[str, float] = field(default_factory=dict)
     # the classes whose up axis is their body's axis of revolution (None: no class)
     body_axis: BodyAxisRule | None = None
+    # how far past share_range a candidate still counts as inside (SHARE_SLACK; 0: the range itself)
+    share_slack: float = 0.0
 
     def __post_init__(self) -> None:
         check_class_weights(self.class_weights)
+        check_share_slack(self.share_slack)
 
     @classmethod
     def from_card(cls, card: dict, with_share: bool = True) -> UpPrior:
@@ -114,6 +122,7 @@ class UpPrior:
             weight=float(pose.get("likelihood_weight", LIKELIHOOD_WEIGHT)),
             class_weights={name: float(w) for name, w in (pose.get("class_likelihood_weight") or {}).items()},
             body_axis=BodyAxisRule.from_card(pose.get("body_axis")),
+            share_slack=float(pose.get("graspable_share_slack", 0.0)),
         )
 
     def candidates(self, unit: np.ndarray, class_id: int) -> np.ndarray:
@@ -133,9 +142,16 @@ class UpPrior:
         weigh the class's prior; the two ways along a body axis have none, since the training
         split says nothing about which way up an unseen mug lies."""
         weight = self.weight_for(class_id) if weight is None else weight
-        share = None if self.share_range is None else (float(self.share_range[class_id, 0]), float(self.share_range[class_id, 1]))
         counts = self.rank_counts[class_id] if len(probabilities) == CANDIDATES else np.zeros(len(probabilities) // 2)
-        return choose_up(probabilities, counts, weight, share)
+        return choose_up(probabilities, counts, weight, self.share_bounds(class_id))
+
+    def share_bounds(self, class_id: int) -> tuple[float, float] | None:
+        """The graspable share a class's candidate may have and count as inside (None: no rule):
+        the training range, widened by ``share_slack`` at each end."""
+        if self.share_range is None:
+            return None
+        low, high = (float(v) for v in self.share_range[class_id])
+        return low * (1.0 - self.share_slack), min(1.0, high * (1.0 + self.share_slack))
 
 
 def check_class_weights(weights: Mapping[str, float]) -> None:
@@ -144,6 +160,12 @@ def check_class_weights(weights: Mapping[str, float]) -> None:
     require_class_names(weights, "up-axis weight")
     if any(w < 0 for w in weights.values()):
         raise ValueError(f"up-axis weights must be 0 or more, got {dict(weights)}")
+
+
+def check_share_slack(slack: float) -> None:
+    """Refuse a share slack outside [0, 1): at 1 or more the least share would be 0 or below."""
+    if not 0.0 <= slack < 1.0:
+        raise ValueError(f"the graspable-share slack must be in [0, 1), got {slack}")
 
 
 def parse_class_weights(text: str) -> dict[str, float]:

@@ -67,3 +67,20 @@ def test_the_body_axis_runs_score_each_object_with_and_without_it(tmp_path):
     for k in pose.BODY_NEIGHBOURS:
         ious, ratios = runs[k]
         assert ((ious >= 0) & (ious <= 100)).all() and ((ratios > 0) & (ratios <= 1)).all()
+
+
+def test_the_slack_table_shows_a_candidate_just_outside_the_range_taken_once_it_is_widened():
+    pose = load_bench("pose")
+    from model.geometry.pose import UpPrior
+
+    n = 100
+    probs = np.full((1, 6, n), 0.02)  # five candidates: "nothing graspable", and sure of it
+    probs[0, 3, :6] = 0.7  # the right one: 6 % graspable, under the range's least share of 6.8 %
+    ious = np.full((1, 6), 0.5)
+    ious[0, 3] = 0.95
+    results = {"validation, SO(3)": (ious, probs, np.array([2]))}
+    prior = UpPrior(np.zeros((6, 3), dtype=np.int64), np.tile([0.068, 0.45], (6, 1)), 300.0)
+    lines = pose.slack_section(results, prior, None, {}, [], ["headphones"])
+    row = next(line for line in lines if "| headphones |" in line).split(" | ")
+    assert row[2:4] == ["50.00", "50.00"] and row[4] == "95.00"  # slack 0 and 0.1 pass it over, 0.2 takes it
+    assert lines[0] == "## The share rule's slack" and lines[-1].startswith("| test, SO(3) (read only) | gmIoU |")

@@ -161,3 +161,18 @@ def test_body_axis_classes_are_recorded_in_the_pose_prior_and_none_removes_them(
     with pytest.raises(SystemExit):
         main([str(posed), "--out", str(tmp_path / "bad.pt"), "--body-axis", "cup"])
     assert "class names such as mug" in capsys.readouterr().err
+
+
+def test_the_share_slack_is_recorded_in_the_pose_prior_and_kept_when_not_given(tmp_path, capsys):
+    posed, slack, kept = tmp_path / "posed.pt", tmp_path / "slack.pt", tmp_path / "kept.pt"
+    torch.manual_seed(0)
+    pose = {"up_rank_counts": {"mug": [1, 2, 9]}, "likelihood_weight": 300.0, "source": "a test"}
+    export(DGCNNPartSeg().eval(), posed, {"neighbourhood": {"method": "mesh", "alpha": 2.0}, "pose": pose})
+    assert Segmenter.from_file(posed).up_prior.share_slack == 0.0  # cards written before the slack
+    main([str(posed), "--out", str(slack), "--version", "9.9.9", "--share-slack", "0.2"])
+    assert json.loads(slack.with_suffix(".json").read_text())["pose"]["graspable_share_slack"] == 0.2
+    main([str(slack), "--out", str(kept), "--version", "9.9.10"])
+    assert Segmenter.from_file(kept).up_prior.share_slack == 0.2
+    with pytest.raises(SystemExit):
+        main([str(posed), "--out", str(tmp_path / "bad.pt"), "--share-slack", "1.5"])
+    assert "slack must be in [0, 1)" in capsys.readouterr().err

@@ -7,7 +7,7 @@ from model.data.dataset import build_dataset, load_split
 from model.evaluation.evaluate import EVAL_SETS, POSE_FOUND, as_metrics, evaluate_sets, segmenter_for, served_probabilities, table
 from model.evaluation.predict import predict_graspable, score, split_probabilities
 from model.export import export, pose_prior
-from model.geometry.pose import UpPrior
+from model.geometry.pose import SHARE_SLACK, UpPrior
 from model.geometry.smoothing import MeshSmoothing
 from model.network.dgcnn import DGCNNPartSeg
 
@@ -82,6 +82,7 @@ def test_the_pose_prior_counts_the_training_split(tiny):
     prior = UpPrior.from_card(card)
     assert UpPrior.from_card(card, with_share=False).share_range is None
     assert prior.weight == card["pose"]["likelihood_weight"]
+    assert prior.share_slack == SHARE_SLACK and UpPrior.from_card({"pose": pose_prior(root, 0, 0.0)}).share_slack == 0.0
     counts = prior.rank_counts
     assert counts.shape == (6, 3) and counts.sum() == 30 and (counts.sum(axis=1) == 5).all()
     assert counts[0, 2] == 5  # bottles stand on their longest axis

@@ -148,3 +148,17 @@ def test_body_axis_rules_are_read_from_text_and_cards_and_bad_ones_are_refused()
         BodyAxisRule(frozenset({"mug"}), max_ratio=0.0)
     with pytest.raises(ValueError, match="neighbours"):
         BodyAxisRule(frozenset({"mug"}), neighbours=2)
+
+
+def test_the_share_slack_widens_the_training_range_at_both_ends_and_bad_ones_are_refused():
+    probs = np.full((6, 100), 0.02)  # five candidates: "nothing graspable", and sure of it
+    probs[3, :6] = 0.7  # one: 6 % graspable, just under the training range's least share
+    ranges = np.array([[0.0679, 0.4487]] * 6)
+    assert UpPrior(np.zeros((6, 3)), ranges).choose(probs, 2) != 3  # outside: passed over
+    widened = UpPrior(np.zeros((6, 3)), ranges, share_slack=0.2)
+    assert widened.share_bounds(2) == pytest.approx((0.0679 * 0.8, 0.4487 * 1.2))
+    assert widened.choose(probs, 2) == 3
+    assert UpPrior(np.zeros((6, 3)), np.array([[0.1, 0.9]] * 6), share_slack=0.5).share_bounds(0)[1] == 1.0
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ValueError, match="slack"):
+            UpPrior(np.zeros((6, 3)), share_slack=bad)
