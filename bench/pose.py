@@ -352,9 +352,9 @@ def main(argv: list[str] | None = None) -> None:
     latency = segment_latency(served, sets["test, SO(3)"][0], {o: {"orientation": o} for o in ("up", "any")})
     lines += [
         "",
-        f"Cost on the request path (`Segmenter.segment`, 20 test clouds, median, {torch.get_num_threads()} threads): "
+        f"Cost on the request path (`Segmenter.segment`, the first 20 test clouds, median, {torch.get_num_threads()} threads): "
         f"orientation=up {latency['up']:.0f} ms, orientation=any {latency['any']:.0f} ms "
-        "(the six candidates, or a mug's two along its body axis, share one mesh and run as one batch).",
+        "(the six candidates share one mesh and run as one batch; a mug with a clear body axis has two).",
     ]
     lines[2] = lines[2].replace("{elapsed:.0f}", f"{time.perf_counter() - t0:.0f}")  # the whole run's time
     text = "\n".join(lines) + "\n"

@@ -8,11 +8,11 @@ and the candidate is chosen by how confident those labels are, weighed against h
 principal axis is the up axis for the class in the training split. Everything here is a function
 of the cloud's shape, not its pose, so the answer does not depend on how the cloud was turned.
 
-A principal axis is only near the up axis where the handle tilts it: on real mugs it is a median
-12 degrees off, and a mug turned upright along it keeps that tilt. A mug's body is a surface of
-revolution, whose normals are all square to its axis, so for the classes the card names the
-direction least present in the surface normals is the up axis itself (``body_axis``), and the
-two ways along it are the only candidates, when the normals single it out clearly enough.
+A principal axis is only near the up axis: a mug's handle tilts its principal axes off it, and a
+mug turned upright along one keeps that tilt. A mug's body is a surface of revolution, whose
+side normals are all square to its axis, so for the classes the card names the direction least
+present in the surface normals is the up axis itself (``body_axis``), and the two ways along it
+are the only candidates, when the normals single it out clearly enough.
 """
 
 from __future__ import annotations
