@@ -13,7 +13,9 @@ import argparse
 import json
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import torch
 
@@ -218,22 +220,36 @@ def rescript(
         fields["postprocess"] = {**fields.get("postprocess", {}), "end_segment": _end_card(end_segment)}
     if upsample is not None:
         fields["upsample"] = upsample
-    if pose_weights is not None:
+    if (pose_weights, body_axis, share_slack) != (None, None, None):
         if "pose" not in fields:
-            raise SystemExit(f"{weights}: the card has no pose prior to weigh; export the checkpoint with --data instead")
-        fields["pose"] = _with_pose_weights(fields["pose"], pose_weights)
-    if body_axis is not None:
-        if "pose" not in fields:
-            raise SystemExit(f"{weights}: the card has no pose prior; export the checkpoint with --data instead")
-        fields["pose"] = _with_body_axis(fields["pose"], body_axis)
-    if share_slack is not None:
-        if "pose" not in fields:
-            raise SystemExit(f"{weights}: the card has no pose prior; export the checkpoint with --data instead")
-        fields["pose"] = {**fields["pose"], "graspable_share_slack": share_slack}
+            raise SystemExit(f"{weights}: the card has no pose prior to change; export the checkpoint with --data instead")
+        pose = fields["pose"]
+        if pose_weights is not None:
+            pose = _with_pose_weights(pose, pose_weights)
+        if body_axis is not None:
+            pose = _with_body_axis(pose, body_axis)
+        if share_slack is not None:
+            pose = {**pose, "graspable_share_slack": share_slack}
+        fields["pose"] = pose
     card = export(model, out, fields, points=old["points"], version=version, name=old["name"])
     print(f"wrote {out} sha256 {card['sha256']}: the {old['version']} parameters on the current network code")
     print(f"next: graspseg-evaluate --weights {out} --write-card (the metrics were dropped)")
     return card
+
+
+T = TypeVar("T")
+
+
+def _option(parser: argparse.ArgumentParser, flag: str, value: str | None, parse: Callable[[str], T], hint: str) -> T | None:
+    """A per-class rule from the command line: None when the flag is not given (keep the card's),
+    the rule naming nothing for 'none', else ``parse(value)``; a bad value ends with a usage
+    error that says what to give (``hint``)."""
+    if value is None:
+        return None
+    try:
+        return parse("" if value == "none" else value)
+    except ValueError as exc:
+        parser.error(f"{flag} {value!r}: {exc}; {hint}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -310,26 +326,16 @@ def main(argv: list[str] | None = None) -> None:
             check_share_slack(args.share_slack)
         except ValueError as exc:
             parser.error(f"--share-slack {args.share_slack}: {exc}")
-    try:  # None: not given; no classes: "none"
-        body_axis = None if args.body_axis is None else BodyAxisRule.parse("" if args.body_axis == "none" else args.body_axis)
-    except ValueError as exc:
-        parser.error(f"--body-axis {args.body_axis!r}: {exc}; give class names such as mug, or none")
-    try:  # None: not given; no classes: "none"
-        pose_weights = None if args.pose_weights is None else parse_class_weights("" if args.pose_weights == "none" else args.pose_weights)
-    except ValueError as exc:
-        parser.error(f"--pose-weights {args.pose_weights!r}: {exc}; give NAME=WEIGHT pairs such as knife=0, or none")
+    body_axis = _option(parser, "--body-axis", args.body_axis, BodyAxisRule.parse, "give class names such as mug, or none")
+    pose_weights = _option(
+        parser, "--pose-weights", args.pose_weights, parse_class_weights, "give NAME=WEIGHT pairs such as knife=0, or none"
+    )
     try:
         smoothing = None if args.smoothing == "none" else MeshSmoothing.parse(args.smoothing)
     except ValueError as exc:
         parser.error(f"--smoothing {args.smoothing!r}: {exc}; give K,BLEND,ROUNDS such as 20,0.7,1, or none")
-    try:  # None: not given; an empty shift: "none"
-        shift = None if args.logit_shift is None else LogitShift.parse("" if args.logit_shift == "none" else args.logit_shift)
-    except ValueError as exc:
-        parser.error(f"--logit-shift {args.logit_shift!r}: {exc}; give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
-    try:  # None: not given; no classes: "none"
-        end = None if args.end_segment is None else EndSegment.parse("" if args.end_segment == "none" else args.end_segment)
-    except ValueError as exc:
-        parser.error(f"--end-segment {args.end_segment!r}: {exc}; give class names such as knife, or none")
+    shift = _option(parser, "--logit-shift", args.logit_shift, LogitShift.parse, "give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
+    end = _option(parser, "--end-segment", args.end_segment, EndSegment.parse, "give class names such as knife, or none")
     if card_path(args.checkpoint).exists():
         rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis, args.share_slack)
         return

@@ -124,11 +124,20 @@ def test_the_upsampling_is_recorded_in_the_card_and_kept_when_not_given(random_w
     assert "invalid choice" in capsys.readouterr().err
 
 
-def test_per_class_up_axis_weights_are_recorded_in_the_card_and_none_removes_them(tmp_path, capsys):
-    posed, weighted, cleared = tmp_path / "posed.pt", tmp_path / "weighted.pt", tmp_path / "cleared.pt"
+POSE = {"up_rank_counts": {"knife": [9, 1, 0], "mug": [1, 2, 9]}, "likelihood_weight": 300.0, "source": "a test"}
+
+
+@pytest.fixture
+def posed(tmp_path):
+    """Exported weights whose card has a pose prior (``POSE``), for the options that change it."""
+    path = tmp_path / "posed.pt"
     torch.manual_seed(0)
-    pose = {"up_rank_counts": {"knife": [9, 1, 0]}, "likelihood_weight": 300.0, "source": "a test"}
-    export(DGCNNPartSeg().eval(), posed, {"neighbourhood": {"method": "mesh", "alpha": 2.0}, "pose": pose})
+    export(DGCNNPartSeg().eval(), path, {"neighbourhood": {"method": "mesh", "alpha": 2.0}, "pose": POSE})
+    return path
+
+
+def test_per_class_up_axis_weights_are_recorded_in_the_card_and_none_removes_them(posed, tmp_path, capsys):
+    pose, weighted, cleared = POSE, tmp_path / "weighted.pt", tmp_path / "cleared.pt"
     main([str(posed), "--out", str(weighted), "--version", "9.9.9", "--pose-weights", "knife=0,mug=100"])
     card = json.loads(weighted.with_suffix(".json").read_text())
     assert card["pose"] == {**pose, "class_likelihood_weight": {"knife": 0.0, "mug": 100.0}}
@@ -146,11 +155,8 @@ def test_per_class_up_axis_weights_need_a_card_with_a_pose_prior(random_weights,
         main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--pose-weights", "knife=0"])
 
 
-def test_body_axis_classes_are_recorded_in_the_pose_prior_and_none_removes_them(tmp_path, capsys):
-    posed, axed, cleared = tmp_path / "posed.pt", tmp_path / "axed.pt", tmp_path / "cleared.pt"
-    torch.manual_seed(0)
-    pose = {"up_rank_counts": {"mug": [1, 2, 9]}, "likelihood_weight": 300.0, "source": "a test"}
-    export(DGCNNPartSeg().eval(), posed, {"neighbourhood": {"method": "mesh", "alpha": 2.0}, "pose": pose})
+def test_body_axis_classes_are_recorded_in_the_pose_prior_and_none_removes_them(posed, tmp_path, capsys):
+    pose, axed, cleared = POSE, tmp_path / "axed.pt", tmp_path / "cleared.pt"
     main([str(posed), "--out", str(axed), "--version", "9.9.9", "--body-axis", "mug"])
     section = json.loads(axed.with_suffix(".json").read_text())["pose"]["body_axis"]
     assert section["classes"] == ["mug"] and section["max_ratio"] == BODY_AXIS_MAX_RATIO
@@ -163,11 +169,8 @@ def test_body_axis_classes_are_recorded_in_the_pose_prior_and_none_removes_them(
     assert "class names such as mug" in capsys.readouterr().err
 
 
-def test_the_share_slack_is_recorded_in_the_pose_prior_and_kept_when_not_given(tmp_path, capsys):
-    posed, slack, kept = tmp_path / "posed.pt", tmp_path / "slack.pt", tmp_path / "kept.pt"
-    torch.manual_seed(0)
-    pose = {"up_rank_counts": {"mug": [1, 2, 9]}, "likelihood_weight": 300.0, "source": "a test"}
-    export(DGCNNPartSeg().eval(), posed, {"neighbourhood": {"method": "mesh", "alpha": 2.0}, "pose": pose})
+def test_the_share_slack_is_recorded_in_the_pose_prior_and_kept_when_not_given(posed, tmp_path, capsys):
+    slack, kept = tmp_path / "slack.pt", tmp_path / "kept.pt"
     assert Segmenter.from_file(posed).up_prior.share_slack == 0.0  # cards written before the slack
     main([str(posed), "--out", str(slack), "--version", "9.9.9", "--share-slack", "0.2"])
     assert json.loads(slack.with_suffix(".json").read_text())["pose"]["graspable_share_slack"] == 0.2
