@@ -15,7 +15,9 @@ Then a weight per class: each class's validation mIoU at every weight, and the w
 would keep (export's ``--pose-weights``). Then, when the folder is there, the real objects of
 ``../shared/realdata`` sent as the ``any_pose`` protocol through the served path, every class at
 every weight: the real voxel knives, one or two cells thick, are where the one weight fails.
-Last, bottles and mugs (bodies of revolution) with the body axis in place of the principal axes,
+Then the share rule's slack (how far past the training range of graspable shares a candidate
+still counts as inside; export's ``--share-slack``), on validation and the real objects. Last,
+bottles and mugs (bodies of revolution) with the body axis in place of the principal axes,
 at each neighbour count and largest ratio, on validation and the real objects (export's
 ``--body-axis``; docs/pose.md says what was chosen from which table).
 """
