@@ -82,6 +82,12 @@ def require_class_names(names: Iterable[str], rule: str) -> None:
         raise ValueError(f"{rule} for unknown classes {unknown}: use {sorted(class_names())}")
 
 
+def parse_class_names(text: str) -> list[str]:
+    """``knife`` or ``knife,4`` (class names or ids) as class names, in order, each once: the
+    form the class-list rules take on a command line; UnknownClassError names a bad item."""
+    return list(dict.fromkeys(resolve_class(item.strip()).name for item in text.split(",") if item.strip()))
+
+
 def parse_class_values(text: str, value: str) -> dict[str, float]:
     """``mug=1,bottle=0.5`` (class names or ids) as {class name: number}, the form the per-class
     rules take on a command line; ValueError names the item that is not ``NAME=<value>``."""

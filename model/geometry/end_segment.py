@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.classes import CLASSES, require_class_names, resolve_class
+from model.classes import CLASSES, parse_class_names, require_class_names
 
 # a point the rule moves across the decision sits this far from 0.5, so that the labels stay
 # probability > 0.5 and a client's own threshold on the rounded probabilities agrees with them
@@ -61,8 +61,7 @@ class EndSegment:
     @classmethod
     def parse(cls, text: str) -> EndSegment:
         """Classes from ``knife`` or ``knife,3`` (names or ids); ValueError names what is wrong."""
-        names = [resolve_class(item.strip()).name for item in text.split(",") if item.strip()]
-        return cls(tuple(dict.fromkeys(names)))
+        return cls(tuple(parse_class_names(text)))
 
     @classmethod
     def from_card(cls, card: dict) -> EndSegment | None:

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from model.classes import CLASSES, NUM_CLASSES, parse_class_values, require_class_names, resolve_class
+from model.classes import CLASSES, NUM_CLASSES, parse_class_names, parse_class_values, require_class_names
 from model.geometry.normalize import to_network_frame
 from model.geometry.surface_graph import plane_normals
 
@@ -67,7 +67,7 @@ class BodyAxisRule:
         """``mug`` or ``mug,bottle`` (names or ids), as export's ``--body-axis`` takes it, with
         the chosen ratio and neighbours; an empty text names no class. ValueError names what is
         wrong."""
-        return cls(frozenset(resolve_class(part.strip()).name for part in text.split(",") if part.strip()))
+        return cls(frozenset(parse_class_names(text)))
 
     @classmethod
     def from_card(cls, section: Mapping | None) -> BodyAxisRule | None:

@@ -1,6 +1,15 @@
 import pytest
 
-from model.classes import CLASSES, NUM_PARTS, UnknownClassError, label_rgb, parse_class_values, part_id, resolve_class
+from model.classes import (
+    CLASSES,
+    NUM_PARTS,
+    UnknownClassError,
+    label_rgb,
+    parse_class_names,
+    parse_class_values,
+    part_id,
+    resolve_class,
+)
 
 
 def test_order_and_parts():
@@ -31,3 +40,9 @@ def test_per_class_values_are_read_by_name_or_id_and_a_bare_name_is_refused():
         parse_class_values("knife", "WEIGHT")
     with pytest.raises(ValueError, match="unknown class"):
         parse_class_values("cup=1", "OFFSET")
+
+
+def test_class_lists_are_read_by_name_or_id_in_order_each_once():
+    assert parse_class_names("knife, 4,Knife") == ["knife", "mug"] and parse_class_names("") == []
+    with pytest.raises(UnknownClassError, match="cup"):
+        parse_class_names("mug,cup")
