@@ -7,7 +7,7 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 # the version the exported card records: set it for a new release (make export VERSION=1.4.0)
-VERSION ?= 1.7.1
+VERSION ?= 1.8.0
 # the post-processing the card serves after the network, chosen on validation by bench/postprocess.py
 # (docs/model.md): a checkpoint's export records none unless told; tests/test_release.py holds
 # these to the shipped card
@@ -20,6 +20,8 @@ POSE_WEIGHTS ?= eyeglasses=10,headphones=1000,knife=0
 BODY_AXIS ?= mug
 # how far past the training range of graspable shares an up candidate still counts as inside
 SHARE_SLACK ?= 0.2
+# per class, the fills of an upload smaller than the network's count averaged (bench/fills.py)
+FILLS ?= bottle=2,eyeglasses=3,mug=4,scissors=2
 # the surface graph the card serves for mesh neighbourhoods (model.geometry.neighbourhood.GRAPHS)
 GRAPH ?= tangent
 
@@ -74,7 +76,7 @@ finetune: dataset  ## the shipped weights fine-tuned by the shipped fine-tune re
 export: dataset  ## $(RUN)'s best epoch to weights/graspseg_dgcnn.pt and its card, then its test metrics
 	$(BIN)/graspseg-export $(RUN)/best.pt --out weights/graspseg_dgcnn.pt --version $(VERSION) --graph $(GRAPH) \
 		--logit-shift $(SHIFT) --end-segment $(END_SEGMENT) --pose-weights $(POSE_WEIGHTS) \
-		--body-axis $(BODY_AXIS) --share-slack $(SHARE_SLACK)
+		--body-axis $(BODY_AXIS) --share-slack $(SHARE_SLACK) --fills $(FILLS)
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --protocols all --write-card
 
 evaluate: install  ## the served weights on the test sets (cached by sha256)

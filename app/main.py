@@ -41,7 +41,7 @@ def load_model(state: ServiceState) -> None:
         # Each forward sets its own worker thread's intra-op threads: all the cores when it runs
         # alone, an equal share when others run beside it, whatever that thread ran before.
         forward = lambda network: SharedCores(network, max(1, settings.torch_threads))  # noqa: E731
-    segmenter = Segmenter.from_file(settings.weights, forward=forward)
+    segmenter = Segmenter.from_file(settings.weights, forward=forward, max_fills=settings.max_fills)
     rng = np.random.default_rng(0)
     warm = rng.normal(size=(segmenter.points, 3)).astype(np.float32)
     for _ in range(WARMUP_RUNS):  # TorchScript's profiling executor optimises over the first calls

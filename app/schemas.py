@@ -67,6 +67,11 @@ class SegmentResponse(BaseModel):
         "[0, 0, 1] for orientation=up, the one found for orientation=any"
     )
     views: int = Field(1, description="test-time views averaged into the labels (1: the network's frame alone)")
+    fills: int = Field(
+        1,
+        description="fills of an upload smaller than the network's point count averaged into the labels, as the weights "
+        "card gives the class (1 for an upload of the network's count or more)",
+    )
     smoothing: Smoothing | None = Field(
         None,
         description="the smoothing along the mesh applied to the probabilities after the network, as the weights card "
@@ -101,6 +106,7 @@ class SegmentResponse(BaseModel):
                     "orientation": "up",
                     "up": [0.0, 0.0, 1.0],
                     "views": 1,
+                    "fills": 1,
                     "smoothing": {"k": 20, "blend": 0.7, "rounds": 1},
                     "warnings": [],
                 }
@@ -155,6 +161,7 @@ def segment_response(
         orientation=result.orientation,
         up=[round(v, 4) for v in seg.up],
         views=seg.views,
+        fills=seg.fills,
         smoothing=Smoothing(**seg.smoothing.as_card()) if seg.smoothing else None,
         warnings=list(result.warnings),
         grasp_regions=[

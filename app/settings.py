@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from model.geometry.resample import MAX_FILLS
 from model.geometry.views import MAX_VIEWS
 from model.weights import DEFAULT_WEIGHTS
 
@@ -23,6 +24,13 @@ class Settings(BaseSettings):
     torch_threads: int = Field(2, description="cores the network's forwards share (a lone forward uses them all)")
     views: int = Field(
         1, ge=1, le=MAX_VIEWS, description="test-time views averaged when a request does not ask (1 = none; each adds one forward pass)"
+    )
+    max_fills: int = Field(
+        MAX_FILLS,
+        ge=1,
+        le=MAX_FILLS,
+        description="most fills of an upload smaller than the network's count averaged, where the weights card gives more "
+        "(1 = one forward pass a request, the fastest)",
     )
     max_concurrency: int = Field(
         2, description="inferences run at the same time: with 2, one request's mesh stage and forward overlap another's (1: one at a time)"

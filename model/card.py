@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import Graph, Method
 from model.geometry.pose import BodyAxisRule, check_class_weights
-from model.geometry.resample import Upsample
+from model.geometry.resample import Fills, Upsample
 from model.threshold import LogitShift
 
 
@@ -104,6 +104,20 @@ class EndSegmentCard(BaseModel):
         return value
 
 
+class FillsCard(BaseModel):
+    """Class name -> fills of a smaller upload averaged (model.geometry.resample.Fills)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    counts: dict[str, int]
+
+    @field_validator("counts")
+    @classmethod
+    def _known_classes(cls, value: dict[str, int]) -> dict[str, int]:
+        Fills(value)  # raises, naming the unknown class or the count out of range
+        return value
+
+
 class PostprocessCard(BaseModel):
     model_config = ConfigDict(extra="allow")
 
@@ -126,6 +140,8 @@ class ModelCard(BaseModel):
     # what fills a smaller upload up to ``points`` (model.geometry.resample); cards written before
     # interpolation existed meant repeats
     upsample: Upsample = "repeat"
+    # how many fills of a smaller upload a class averages; cards without it serve one
+    fills: FillsCard | None = None
     pose: PoseCard | None = None
     postprocess: PostprocessCard | None = None
 

@@ -24,7 +24,7 @@ from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_sp
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, SHARE_SLACK, BodyAxisRule, check_share_slack, parse_class_weights, up_rank_counts
-from model.geometry.resample import UPSAMPLE_METHODS
+from model.geometry.resample import MAX_FILLS, UPSAMPLE_METHODS, Fills
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.network.build import build_network
 from model.threshold import LogitShift
@@ -185,6 +185,14 @@ def _with_body_axis(pose: dict, rule: BodyAxisRule) -> dict:
     return out
 
 
+def _with_fills(fields: dict, rule: Fills) -> dict:
+    """The card's fields with their per-class fills replaced (removed when the rule names none)."""
+    out = {key: value for key, value in fields.items() if key != "fills"}
+    if rule.counts:
+        out["fills"] = {"counts": rule.as_card(), "source": "model.geometry.resample.Fills; chosen by bench/fills.py"}
+    return out
+
+
 # what export() measures or writes itself, and the metrics, which must be measured again
 _MEASURED = {"name", "version", "file", "classes", "points", "k", "inputs", "outputs", "torch_version", "exported_at"}
 _MEASURED |= {"export_check", "pt2_file", "pt2_sha256", "sha256", "metrics"}
@@ -200,15 +208,16 @@ def rescript(
     pose_weights: dict[str, float] | None = None,
     body_axis: BodyAxisRule | None = None,
     share_slack: float | None = None,
+    fills: Fills | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
     segment classes (``end_segment``, none when empty), upsampling (``upsample``), per-class
-    up-axis weights (``pose_weights``, none when empty), body-axis classes (``body_axis``) or
-    graspable-share slack (``share_slack``), not to what it learnt. None keeps what the card
-    holds."""
+    up-axis weights (``pose_weights``, none when empty), body-axis classes (``body_axis``),
+    graspable-share slack (``share_slack``) or per-class fills (``fills``, one for every class when
+    empty), not to what it learnt. None keeps what the card holds."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
@@ -220,6 +229,8 @@ def rescript(
         fields["postprocess"] = {**fields.get("postprocess", {}), "end_segment": _end_card(end_segment)}
     if upsample is not None:
         fields["upsample"] = upsample
+    if fills is not None:
+        fields = _with_fills(fields, fills)
     if (pose_weights, body_axis, share_slack) != (None, None, None):
         if "pose" not in fields:
             raise SystemExit(f"{weights}: the card has no pose prior to change; export the checkpoint with --data instead")
@@ -320,6 +331,13 @@ def main(argv: list[str] | None = None) -> None:
         f"as inside, a share of each end in [0, 1) (chosen with bench/pose.py, docs/pose.md); default: {SHARE_SLACK:g} "
         "for a checkpoint, the card's for exported weights",
     )
+    parser.add_argument(
+        "--fills",
+        default=None,
+        help="per-class fills of an upload smaller than the network's count, each served and their probabilities "
+        "averaged, NAME=COUNT,... such as mug=4 (chosen with bench/fills.py, docs/fills.md); 'none' for one fill for "
+        "every class; default: none for a checkpoint, the card's for exported weights",
+    )
     args = parser.parse_args(argv)
     if args.share_slack is not None:
         try:
@@ -336,8 +354,9 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--smoothing {args.smoothing!r}: {exc}; give K,BLEND,ROUNDS such as 20,0.7,1, or none")
     shift = _option(parser, "--logit-shift", args.logit_shift, LogitShift.parse, "give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
     end = _option(parser, "--end-segment", args.end_segment, EndSegment.parse, "give class names such as knife, or none")
+    fills = _option(parser, "--fills", args.fills, Fills.parse, f"give NAME=COUNT pairs, counts 1 to {MAX_FILLS}, such as mug=4, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis, args.share_slack)
+        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis, args.share_slack, fills)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -374,6 +393,8 @@ def main(argv: list[str] | None = None) -> None:
         fields.setdefault("postprocess", {})["logit_shift"] = _shift_card(shift)
     if end is not None and end.classes:
         fields.setdefault("postprocess", {})["end_segment"] = _end_card(end)
+    if fills is not None:
+        fields = _with_fills(fields, fills)
     if "averaged_epochs" in state:
         # graspseg-average: the weights are the mean of these epochs, best_val_gmiou the mean's own score.
         fields["training"]["averaged_epochs"] = state["averaged_epochs"]

@@ -19,10 +19,10 @@ import torch
 
 from model.card import ModelCard
 from model.geometry.end_segment import EndSegment
-from model.geometry.neighbourhood import neighbourhood
+from model.geometry.neighbourhood import Neighbourhood, neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
-from model.geometry.pose import UpPrior, candidate_frames
-from model.geometry.resample import nearest_sampled, resample
+from model.geometry.pose import UpPrior, candidate_frames, rotation_to_z
+from model.geometry.resample import MAX_FILLS, RESAMPLE_SEED, Fills, nearest_sampled, resample
 from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import apply_views, served_views
 from model.network.dgcnn import class_part_scores
@@ -52,6 +52,10 @@ class Segmentation:
     logit_shift: float = 0.0
     # whether the graspable part was drawn as one end segment (model.geometry.end_segment)
     end_segment: bool = False
+    # fills of a smaller upload averaged (model.geometry.resample.Fills), and each one's
+    # probabilities per received point, (fills, N): ``probability`` is their mean
+    fills: int = 1
+    fill_probability: np.ndarray | None = None
 
 
 def graspable_probability(network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
@@ -71,9 +75,11 @@ class Segmenter:
 
     ``forward`` is what runs the network: by default the network itself; the service passes a
     ``model.batching.MicroBatcher`` around it to join concurrent requests' forwards.
+    ``max_fills`` caps the card's fills of a small upload (a deployment that wants one forward
+    pass a request sets 1).
     """
 
-    def __init__(self, network: torch.nn.Module, card: ModelCard, forward: Network | None = None) -> None:
+    def __init__(self, network: torch.nn.Module, card: ModelCard, forward: Network | None = None, max_fills: int = MAX_FILLS) -> None:
         self.network = network
         self.forward: Network = network if forward is None else forward
         self.card = card
@@ -88,12 +94,16 @@ class Segmenter:
         self.smoothing = MeshSmoothing.from_card(recorded)
         self.shift = LogitShift.from_card(recorded)
         self.end_segment = EndSegment.from_card(recorded)
+        self.fills = Fills.from_card(recorded)
+        if not 1 <= max_fills <= MAX_FILLS:
+            raise ValueError(f"max_fills must be 1 to {MAX_FILLS}, got {max_fills}")
+        self.max_fills = max_fills
 
     @classmethod
-    def from_file(cls, weights: Path, forward: Callable[[Network], Network] | None = None) -> Segmenter:
+    def from_file(cls, weights: Path, forward: Callable[[Network], Network] | None = None, max_fills: int = MAX_FILLS) -> Segmenter:
         """The verified weights and card; ``forward`` wraps the loaded network (a batcher)."""
         network, card = load_torchscript(weights)
-        return cls(network, ModelCard.parse(card, str(weights)), None if forward is None else forward(network))
+        return cls(network, ModelCard.parse(card, str(weights)), None if forward is None else forward(network), max_fills)
 
     def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
@@ -109,68 +119,110 @@ class Segmenter:
             out = self.end_segment.apply(out, points, class_id)
         return out
 
-    def sample(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def sample(self, points: np.ndarray, draw: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """The card's count of points drawn from an upload, as sent and in the unit sphere: what
-        every later step sees (``bench/`` reads it to study the pose rule object by object)."""
-        sampled, _ = resample(points, self.points, self.upsample)
+        every later step sees (``bench/`` reads it to study the pose rule object by object).
+        ``draw`` numbers the fills of a smaller upload (``model.geometry.resample.Fills``)."""
+        sampled, _ = resample(points, self.points, self.upsample, seed=RESAMPLE_SEED + draw)
         unit, _, _ = normalize_points(sampled, np.float64)  # float32 only once in the network frame
         return sampled, unit
 
+    def fill_count(self, received: int, class_id: int, fills: int | None = None) -> int:
+        """How many fills an upload of ``received`` points gets: ``fills`` if given (a benchmark
+        asks), else the card's count for the class up to ``max_fills``; always one for the
+        network's count or more."""
+        if fills is not None and not 1 <= fills <= MAX_FILLS:
+            raise ValueError(f"fills must be 1 to {MAX_FILLS}, got {fills}")
+        if received >= self.points:
+            return 1
+        if fills is not None:
+            return fills
+        return min(self.fills.count(class_id, received, self.points), self.max_fills) if self.fills else 1
+
+    def _neighbourhood(self, framed: np.ndarray) -> Neighbourhood:
+        return neighbourhood(framed, self.k, self.method, self.alpha, self.graph)
+
     @torch.inference_mode()
-    def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1) -> Segmentation:
+    def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1, fills: int | None = None) -> Segmentation:
         """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
         one batch, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), one forward pass each. The
         card's rules (logit shift, smoothing, end segment), if any, come last, after the pose is
-        chosen and the views averaged."""
+        chosen and the views averaged. An upload smaller than the network's count is filled up
+        the card's number of times for its class (``fills`` overrides it), each fill on its own
+        neighbourhood and with its own rules, and the fills' probabilities are averaged; the pose
+        is found on the first."""
         if orientation not in ORIENTATIONS:
             raise ValueError(f"orientation {orientation!r}: choose from {ORIENTATIONS}")
         maps = served_views(views)
+        count = self.fill_count(len(points), class_id, fills)
         t0 = time.perf_counter()
-        sampled, unit = self.sample(points)
+        clouds = [self.sample(points, draw) for draw in range(count)]
+        sampled, unit = clouds[0]
+        cls = np.array([class_id])
         if orientation == "up":
-            frames, ups = apply_views(to_network_frame(unit), maps), np.array([[0.0, 0.0, 1.0]])
+            framed = [to_network_frame(u) for _, u in clouds]
+            frames, ups, chosen = apply_views(framed[0], maps), np.array([[0.0, 0.0, 1.0]]), 0
         else:
             frames, ups = candidate_frames(unit, self.up_prior.candidates(unit, class_id))
         t1 = time.perf_counter()
-        # Mesh neighbourhoods depend on distances only, so one serves every pose and view.
-        nb = neighbourhood(frames[0], self.k, self.method, self.alpha, self.graph)
-        t2 = time.perf_counter()
-        cls, nbr = np.array([class_id]), nb.indices[None]
-        probs = graspable_probability(self.forward, frames, cls, nbr)
+        # Mesh neighbourhoods depend on distances only, so one serves every pose and view of a fill.
+        nbs = [self._neighbourhood(frames[0])]
+        mesh_s = time.perf_counter() - t1
         if orientation == "up":
-            chosen, prob_sampled = 0, probs.mean(axis=0)
+            nbs += [self._neighbourhood(f) for f in framed[1:]]
+            mesh_s = time.perf_counter() - t1
+            batch = [frames] + [apply_views(f, maps) for f in framed[1:]]
+            probs = graspable_probability(self.forward, np.concatenate(batch), cls, _per_frame(nbs, len(maps)))
         else:
-            chosen = self.up_prior.choose(probs, class_id)
-            prob_sampled = probs[chosen]
-            if views > 1:
-                extra = graspable_probability(self.forward, apply_views(frames[chosen], maps[1:]), cls, nbr)
-                prob_sampled = np.vstack([prob_sampled[None], extra]).mean(axis=0)
-        prob_sampled = self.postprocess(prob_sampled, class_id, nb.indices, frames[0])
+            first = graspable_probability(self.forward, frames, cls, nbs[0].indices[None])
+            chosen = self.up_prior.choose(first, class_id)
+            turn = rotation_to_z(ups[chosen])
+            framed = [frames[chosen]] + [to_network_frame(u @ turn.T) for _, u in clouds[1:]]
+            t_mesh = time.perf_counter()
+            nbs += [self._neighbourhood(f) for f in framed[1:]]
+            mesh_s += time.perf_counter() - t_mesh
+            batch = ([apply_views(framed[0], maps[1:])] if views > 1 else []) + [apply_views(f, maps) for f in framed[1:]]
+            probs = first[chosen][None]
+            if batch:
+                rest = _per_frame(nbs, len(maps))[1:]
+                probs = np.vstack([probs, graspable_probability(self.forward, np.concatenate(batch), cls, rest)])
+        per_fill = probs.reshape(count, len(maps), -1).mean(axis=1)
+        # the rules read distances and the principal axis only, so any pose of a fill serves them
+        rule_points = [frames[0]] + framed[1:]
+        answers = [self.postprocess(p, class_id, nb.indices, at) for p, nb, at in zip(per_fill, nbs, rule_points, strict=True)]
         t3 = time.perf_counter()
         if len(points) <= self.points:
             # every received point is itself among the first len(points) sampled (the fill comes
             # after them): a nearest-point search would tie it with its own repeats and break the
             # tie by the k-d tree's layout, which depends on the frame the cloud was sent in
-            prob = prob_sampled[: len(points)]
+            draws = np.stack([a[: len(points)] for a in answers])
         else:
-            prob = prob_sampled[nearest_sampled(points, sampled)]
+            draws = answers[0][nearest_sampled(points, sampled)][None]
+        prob = draws.mean(axis=0)
         t4 = time.perf_counter()
         return Segmentation(
             labels=(prob > 0.5).astype(np.uint8),
             probability=prob.astype(np.float32),
             timings_ms={
                 "resample": 1000 * (t1 - t0),
-                "mesh": 1000 * (t2 - t1),
-                "model": 1000 * (t3 - t2),
+                "mesh": 1000 * mesh_s,
+                "model": 1000 * (t3 - t1 - mesh_s),
                 "carry_back": 1000 * (t4 - t3),
             },
-            neighbourhood=nb.method,
-            fallback_reason=nb.fallback_reason,
+            neighbourhood=nbs[0].method,
+            fallback_reason=nbs[0].fallback_reason,
             up=tuple(float(v) for v in ups[chosen]),
             views=views,
+            fills=count,
+            fill_probability=draws,
             smoothing=self.smoothing,
             logit_shift=self.shift.offset(class_id) if self.shift else 0.0,
             end_segment=self.end_segment is not None and self.end_segment.applies(class_id),
         )
+
+
+def _per_frame(neighbourhoods: list[Neighbourhood], views: int) -> np.ndarray:
+    """(F * V, N, k): each fill's neighbour indices once per view, in the batch's order."""
+    return np.repeat(np.stack([nb.indices for nb in neighbourhoods]), views, axis=0)

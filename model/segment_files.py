@@ -115,6 +115,7 @@ def label_file(segmenter: Segmenter, job: Job, orientation: str, views: int, max
         else {"graspable": result.iou.graspable, "non_graspable": result.iou.non_graspable, "mean": result.iou.mean},
         "orientation": orientation,
         "views": seg.views,
+        "fills": seg.fills,
         "neighbourhood": seg.neighbourhood,
         "model": {"name": segmenter.card.name, "version": segmenter.card.version, "sha256": segmenter.card.sha256},
         "timings_ms": {k: round(v, 2) for k, v in result.timings_ms.items()},

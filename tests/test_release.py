@@ -7,6 +7,7 @@ from pathlib import Path
 
 from model.geometry.end_segment import EndSegment
 from model.geometry.pose import BodyAxisRule, parse_class_weights
+from model.geometry.resample import Fills
 from model.threshold import LogitShift
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -41,3 +42,8 @@ def test_make_export_serves_the_shipped_body_axis_classes():
 
 def test_make_export_serves_the_shipped_share_slack():
     assert float(makefile_default("SHARE_SLACK")) == CARD["pose"]["graspable_share_slack"]
+
+
+def test_make_export_serves_the_shipped_fills():
+    given = makefile_default("FILLS")
+    assert Fills.parse("" if given == "none" else given) == (Fills.from_card(CARD) or Fills())

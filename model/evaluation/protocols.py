@@ -82,16 +82,17 @@ def sent_objects(
     seed: int = PROTOCOL_SEED,
     progress: bool = True,
     views: int = 1,
+    fills: int | None = None,
 ) -> Iterator[tuple[LabelledObject, ClientCloud, Segmentation]]:
     """Each object, the cloud ``protocol`` sends for it (the same cloud for the same ``seed``,
-    object and protocol) and the served segmentation: what every score here is computed from,
-    and what ``bench/`` reads when it looks at objects one by one."""
+    object and protocol) and the served segmentation (``fills`` None: the card's): what every
+    score here is computed from, and what ``bench/`` reads when it looks at objects one by one."""
     index = PROTOCOLS.index(protocol)
     for i, obj in enumerate(tqdm(objects, desc=protocol, unit="object", disable=not progress)):
         rng = np.random.default_rng([seed, index, i])
         base, labels = (obj.dense, obj.dense_labels) if protocol in DENSE_PROTOCOLS else (obj.points, obj.labels)
         cloud = client_cloud(protocol, base, labels, rng)
-        yield obj, cloud, segmenter.segment(cloud.points, obj.class_id, cloud.orientation, views=views)
+        yield obj, cloud, segmenter.segment(cloud.points, obj.class_id, cloud.orientation, views=views, fills=fills)
 
 
 def score_protocol(

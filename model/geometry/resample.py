@@ -14,10 +14,14 @@ surface the upload samples, as a denser scan's would. The weights card says whic
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Literal, get_args
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+from model.classes import CLASSES, parse_class_values, require_class_names
 
 RESAMPLE_SEED = 20_480
 Upsample = Literal["repeat", "interpolate"]
@@ -96,3 +100,50 @@ def nearest_sampled(points: np.ndarray, sampled: np.ndarray) -> np.ndarray:
     """For every received point, the index of the nearest sampled point."""
     _, idx = cKDTree(sampled).query(points, k=1)
     return np.asarray(idx, dtype=np.int64)
+
+
+# the most fills a class may average: each is one more neighbourhood and forward pass
+MAX_FILLS = 8
+
+
+@dataclass(frozen=True)
+class Fills:
+    """Per class, how many fills of an upload with fewer points than the network's are served and
+    their labels' probabilities averaged (the card's ``fills``, export's ``--fills``).
+
+    Why: a small upload (a voxel map, a sparse CAD sample, one camera's view) is filled up by
+    random interpolated points, and the labels of its own points move with the draw. Averaging
+    several draws' answers (each with its own neighbourhood and the card's rules) cancels part of
+    that noise. Classes the card does not name get one fill; ``bench/fills.py`` chose them on
+    validation. An upload of the network's count or more keeps one draw: its fixed-seed subset is
+    another kind of randomness, which ``bench/fills.py`` does not measure."""
+
+    counts: Mapping[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        require_class_names(self.counts, "fills")
+        for name, count in self.counts.items():
+            if not (isinstance(count, int) and 1 <= count <= MAX_FILLS):
+                raise ValueError(f"fills for {name}: give a whole number 1 to {MAX_FILLS}, got {count!r}")
+
+    def count(self, class_id: int, received: int, target: int) -> int:
+        """Fills served for ``received`` points of class ``class_id`` sent to a ``target``-point network."""
+        return self.counts.get(CLASSES[class_id].name, 1) if received < target else 1
+
+    def as_card(self) -> dict[str, int]:
+        return dict(sorted(self.counts.items()))
+
+    @classmethod
+    def parse(cls, text: str) -> Fills:
+        """``mug=4,bottle=4`` (names or ids), as export's ``--fills`` takes it; ValueError says
+        what is wrong."""
+        values = parse_class_values(text, "<fills>")
+        if any(not float(v).is_integer() for v in values.values()):
+            raise ValueError(f"fills must be whole numbers, got {values}")
+        return cls({name: int(v) for name, v in values.items()})
+
+    @classmethod
+    def from_card(cls, card: Mapping) -> Fills | None:
+        """The rule a card records, or None where it names no class (one fill for all)."""
+        section = card.get("fills")
+        return cls(dict(section["counts"])) if section and section.get("counts") else None

@@ -140,6 +140,46 @@ def test_the_cards_upsampling_fills_a_small_upload_and_answers_its_own_points(sh
         ModelCard.parse({**recorded, "upsample": "nearest"})
 
 
+@pytest.mark.parametrize("orientation", ["up", "any"])
+def test_the_cards_fills_average_draws_of_a_small_upload_only(shipped, mug, orientation):
+    """A class the card gives three fills is answered, for a 400-point upload, with the mean of
+    three fills; the first is the one-fill answer, and each is the one-fill answer of its own
+    draw. An upload of the network's count or more, and any other class, keep one fill."""
+    points = mug[0][:: len(mug[0]) // 400][:400]
+    if orientation == "any":
+        points = points @ Rotation.random(random_state=5).as_matrix().T
+    card = ModelCard.parse({**shipped.card.as_dict(), "fills": {"counts": {"mug": 3}}})
+    served = Segmenter(shipped.network, card)
+    one = Segmenter(shipped.network, shipped.card.model_copy(update={"fills": None})).segment(points, 4, orientation)
+    three = served.segment(points, 4, orientation)
+    assert (one.fills, three.fills) == (1, 3) and three.fill_probability.shape == (3, 400)
+    # the same draw in a batch of three: equal to float32 rounding
+    np.testing.assert_allclose(three.fill_probability[0], one.probability, atol=1e-4)
+    np.testing.assert_allclose(three.probability, three.fill_probability.mean(axis=0), atol=1e-6)
+    assert np.abs(three.fill_probability[1] - three.fill_probability[0]).max() > 1e-3  # another draw
+    assert np.array_equal(three.labels, three.probability > 0.5)
+    np.testing.assert_allclose(served.segment(points, 4, orientation, fills=1).probability, one.probability, atol=1e-6)
+    assert served.segment(points, 0, orientation).fills == 1  # bottles get one
+    assert served.segment(mug[0], 4, orientation).fills == 1  # 2,048 points or more: one
+    assert Segmenter(shipped.network, card, max_fills=2).segment(points, 4, orientation).fills == 2  # a deployment's cap
+    with pytest.raises(ValueError, match="fills"):
+        served.segment(points, 4, fills=0)
+    with pytest.raises(CardError, match="fills"):
+        ModelCard.parse({**shipped.card.as_dict(), "fills": {"counts": {"cup": 3}}})
+    with pytest.raises(CardError, match="fills"):
+        ModelCard.parse({**shipped.card.as_dict(), "fills": {"counts": {"mug": 99}}})
+
+
+def test_fills_give_the_same_labels_in_any_frame_and_unit(shipped, mug):
+    """Each fill's draw depends on the points' count and distances only, so a small upload in
+    millimetres, moved and turned about z, gets every label it gets in metres at rest."""
+    points = mug[0][:: len(mug[0]) // 400][:400].astype(np.float64)
+    served = Segmenter(shipped.network, ModelCard.parse({**shipped.card.as_dict(), "fills": {"counts": {"mug": 3}}}))
+    turn = Rotation.from_euler("z", 131, degrees=True).as_matrix()
+    moved = 1000.0 * (points @ turn.T + [0.7, -0.4, 0.2])
+    assert np.array_equal(served.segment(points, 4).labels, served.segment(moved, 4).labels)
+
+
 def test_the_cards_smoothing_is_applied_last_and_only_when_named(shipped, mug):
     """A card without ``postprocess.smoothing`` serves the network alone; with a rule, the served
     probabilities are that rule applied to the network's, over the mesh neighbourhood served."""

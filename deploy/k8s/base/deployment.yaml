@@ -32,7 +32,7 @@ spec:
           type: RuntimeDefault
       containers:
         - name: graspseg
-          image: localhost/graspseg:1.7.1
+          image: localhost/graspseg:1.8.0
           imagePullPolicy: IfNotPresent
           ports:
             - name: http
