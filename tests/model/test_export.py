@@ -113,6 +113,21 @@ def test_end_segment_classes_are_recorded_in_the_card_and_none_removes_them(rand
     assert "class names such as knife" in capsys.readouterr().err
 
 
+def test_per_class_fills_are_recorded_in_the_card_and_none_removes_them(random_weights, tmp_path, capsys):
+    from model.geometry.resample import Fills
+
+    filled, cleared = tmp_path / "filled.pt", tmp_path / "cleared.pt"
+    main([str(random_weights), "--out", str(filled), "--version", "9.9.9", "--fills", "mug=4,bottle=2"])
+    assert json.loads(filled.with_suffix(".json").read_text())["fills"]["counts"] == {"bottle": 2, "mug": 4}
+    assert Segmenter.from_file(filled).fills == Fills({"bottle": 2, "mug": 4})
+    main([str(filled), "--out", str(cleared), "--version", "9.9.10", "--fills", "none"])
+    assert "fills" not in json.loads(cleared.with_suffix(".json").read_text())
+    assert Segmenter.from_file(cleared).fills is None
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--fills", "mug=9"])
+    assert "NAME=COUNT pairs" in capsys.readouterr().err
+
+
 def test_the_upsampling_is_recorded_in_the_card_and_kept_when_not_given(random_weights, tmp_path, capsys):
     interpolating, kept = tmp_path / "interpolating.pt", tmp_path / "kept.pt"
     main([str(random_weights), "--out", str(interpolating), "--version", "9.9.9", "--upsample", "interpolate"])
