@@ -22,9 +22,9 @@ class Recording(Segmenter):
 
     asked: list[int]
 
-    def segment(self, points, class_id, orientation="up", views=1):
+    def segment(self, points, class_id, orientation="up", views=1, fills=None):
         self.asked.append(views)
-        return super().segment(points, class_id, orientation, views)
+        return super().segment(points, class_id, orientation, views, fills)
 
 
 @pytest.fixture(scope="module")
