@@ -137,7 +137,7 @@ class Segmenter:
             return 1
         if fills is not None:
             return fills
-        return min(self.fills.count(class_id, received, self.points), self.max_fills) if self.fills else 1
+        return min(self.fills.count(class_id), self.max_fills) if self.fills else 1
 
     def _neighbourhood(self, framed: np.ndarray) -> Neighbourhood:
         return neighbourhood(framed, self.k, self.method, self.alpha, self.graph)

@@ -115,8 +115,9 @@ class Fills:
     random interpolated points, and the labels of its own points move with the draw. Averaging
     several draws' answers (each with its own neighbourhood and the card's rules) cancels part of
     that noise. Classes the card does not name get one fill; ``bench/fills.py`` chose them on
-    validation. An upload of the network's count or more keeps one draw: its fixed-seed subset is
-    another kind of randomness, which ``bench/fills.py`` does not measure."""
+    validation. An upload of the network's count or more keeps one draw
+    (``model.inference.Segmenter.fill_count``): its fixed-seed subset is another kind of
+    randomness, which ``bench/fills.py`` does not measure."""
 
     counts: Mapping[str, int] = field(default_factory=dict)
 
@@ -126,9 +127,9 @@ class Fills:
             if not (isinstance(count, int) and 1 <= count <= MAX_FILLS):
                 raise ValueError(f"fills for {name}: give a whole number 1 to {MAX_FILLS}, got {count!r}")
 
-    def count(self, class_id: int, received: int, target: int) -> int:
-        """Fills served for ``received`` points of class ``class_id`` sent to a ``target``-point network."""
-        return self.counts.get(CLASSES[class_id].name, 1) if received < target else 1
+    def count(self, class_id: int) -> int:
+        """Fills a small upload of class ``class_id`` gets (1 where the card names none)."""
+        return self.counts.get(CLASSES[class_id].name, 1)
 
     def as_card(self) -> dict[str, int]:
         return dict(sorted(self.counts.items()))

@@ -96,15 +96,14 @@ def test_a_tie_group_larger_than_the_query_pool_is_widened_to_the_lowest_indices
     assert list(nearest_neighbours(circle @ yaw.T * 1000 + 7, 8, np.array([40]))[0]) == list(range(8))
 
 
-def test_fills_are_per_class_whole_counts_for_small_uploads_only():
+def test_fills_are_per_class_whole_counts():
     from model.geometry.resample import MAX_FILLS, Fills
 
     rule = Fills.parse("mug=4,0=2")
     assert rule.as_card() == {"bottle": 2, "mug": 4}
     assert Fills.from_card({"fills": {"counts": rule.as_card()}}) == rule
     assert Fills.from_card({}) is None and Fills.from_card({"fills": {"counts": {}}}) is None
-    assert (rule.count(4, 400, 2048), rule.count(0, 400, 2048), rule.count(3, 400, 2048)) == (4, 2, 1)
-    assert rule.count(4, 2048, 2048) == 1 and rule.count(4, 9000, 2048) == 1
+    assert (rule.count(4), rule.count(0), rule.count(3)) == (4, 2, 1)  # uploads of any size: Segmenter.fill_count
     for bad, message in (("mug=0", "1 to"), (f"mug={MAX_FILLS + 1}", "1 to"), ("mug=2.5", "whole"), ("cup=2", "unknown"), ("mug", "NAME=")):
         with pytest.raises(ValueError, match=message):
             Fills.parse(bad)
