@@ -6,8 +6,9 @@ An upload with fewer points than the network's 2,048 is filled up by interpolate
 random (``model.geometry.resample``), so its labels depend on the draw. The service can serve
 several fills, each with its own neighbourhood and the card's rules, and average their
 probabilities (``Fills``, the card's ``fills``). Each object is served once with the most fills
-measured; the first n fills' mean is exactly what a card with n fills for its class serves, since
-fill i is drawn from its own fixed seed and the pose is found on the first.
+measured; the first n fills' mean is what a card with n fills for its class serves, since fill i
+is drawn from its own fixed seed and the pose is found on the first, up to float32 rounding
+between batch sizes (all fills run as one batch), which can flip a label within a rounding of 0.5.
 
 Measured on the validation objects sent as the client protocols whose clouds are small (``sparse``,
 ``voxel``: the clean and single-view ones have 2,048 points or more, and are not affected), and,
