@@ -20,23 +20,19 @@ fill. Choose by validation and the real objects, never by the test splits.
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import torch
 from latency import segment_latency
+from served import served_arguments, served_segmenter
 
-from model.card import ModelCard
 from model.classes import CLASSES
 from model.data.dataset import load_split
 from model.data.protocols import PROTOCOLS, end_correct, sparse
-from model.data.realdata import DEFAULT_ROOT
 from model.evaluation.protocols import LabelledObject, real_objects, sent_objects, synthetic_objects
 from model.inference import Segmenter
 from model.metrics import object_iou, summarize
-from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 COUNTS = (1, 2, 3, 4, 6)
 VAL_PROTOCOLS = ("sparse", "voxel")
@@ -87,15 +83,8 @@ def table(title: str, results: dict[str, dict[int, tuple[dict[str, float], dict[
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
-    parser.add_argument("--data", type=Path, default=Path("data"))
-    parser.add_argument("--real", type=Path, default=DEFAULT_ROOT, help="the real objects, read in place when present")
-    parser.add_argument("--out", type=Path, default=Path("docs/fills.md"))
-    args = parser.parse_args(argv)
-    torch.set_num_threads(2)
-    network, card = load_torchscript(args.weights)
-    segmenter = Segmenter(network, ModelCard.parse(card))
+    args = served_arguments(__doc__.splitlines()[0], Path("docs/fills.md"), argv)
+    segmenter, card = served_segmenter(args.weights)
     split = load_split(args.data / "val.npz")
     objects = list(synthetic_objects(split))
     validation = {p: scored(segmenter, objects, p) for p in VAL_PROTOCOLS}

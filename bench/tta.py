@@ -20,25 +20,20 @@ the test splits.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
-import torch
 from latency import segment_latency
+from served import served_arguments, served_segmenter
 
-from model.card import ModelCard
 from model.classes import CLASSES
 from model.data.dataset import load_split
-from model.data.realdata import DEFAULT_ROOT
 from model.evaluation.predict import network_probabilities, score
 from model.evaluation.protocols import real_objects, score_protocol
 from model.geometry.normalize import to_network_frame
 from model.geometry.views import MAX_VIEWS, SERVED, VIEWS
-from model.inference import Segmenter
 from model.metrics import SegmentationScores
 from model.training.train import Validation
-from model.weights import DEFAULT_WEIGHTS, load_torchscript
 
 REAL_PROTOCOLS = ("tabletop", "single_view", "voxel")
 REAL_VIEWS = (1, 2, 3, MAX_VIEWS)
@@ -54,15 +49,9 @@ def most_confident(probabilities: np.ndarray) -> np.ndarray:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
-    parser.add_argument("--data", type=Path, default=Path("data"))
-    parser.add_argument("--real", type=Path, default=DEFAULT_ROOT, help="the real objects, read in place when present")
-    parser.add_argument("--out", type=Path, default=Path("docs/tta.md"))
-    args = parser.parse_args(argv)
-    torch.set_num_threads(2)
-    network, card = load_torchscript(args.weights)
-    segmenter = Segmenter(network, ModelCard.parse(card))
+    args = served_arguments(__doc__.splitlines()[0], Path("docs/tta.md"), argv)
+    segmenter, card = served_segmenter(args.weights)
+    network = segmenter.network
     hood = card["neighbourhood"]
     graph = hood.get("graph", "delaunay")
     config = {"k": int(card["k"]), "neighbourhood": hood["method"], "graph": graph, "val_kinds": ["single_view", "voxel"]}

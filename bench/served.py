@@ -1,0 +1,31 @@
+"""What the benches that score the served path share: their flags and the segmenter they load."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+
+from model.card import ModelCard
+from model.data.realdata import DEFAULT_ROOT
+from model.inference import Segmenter
+from model.weights import DEFAULT_WEIGHTS, load_torchscript
+
+
+def served_arguments(description: str, out: Path, argv: list[str] | None = None) -> argparse.Namespace:
+    """``--weights``, ``--data``, ``--real`` and ``--out`` (default ``out``), parsed from ``argv``."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
+    parser.add_argument("--data", type=Path, default=Path("data"))
+    parser.add_argument("--real", type=Path, default=DEFAULT_ROOT, help="the real objects, read in place when present")
+    parser.add_argument("--out", type=Path, default=out)
+    return parser.parse_args(argv)
+
+
+def served_segmenter(weights: Path) -> tuple[Segmenter, dict]:
+    """The segmenter the service builds from ``weights`` (on two threads, as the service's
+    default), and the card as written."""
+    torch.set_num_threads(2)
+    network, card = load_torchscript(weights)
+    return Segmenter(network, ModelCard.parse(card)), card
