@@ -356,7 +356,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         f"Cost on the request path (`Segmenter.segment`, the first 20 test clouds, median, {torch.get_num_threads()} threads): "
         f"orientation=up {latency['up']:.0f} ms, orientation=any {latency['any']:.0f} ms "
-        "(the six candidates share one mesh and run as one batch; a mug with a clear body axis has two).",
+        "(the six candidates share one mesh and run a frame a forward pass; a mug with a clear body axis has two).",
     ]
     lines[2] = lines[2].replace("{elapsed:.0f}", f"{time.perf_counter() - t0:.0f}")  # the whole run's time
     text = "\n".join(lines) + "\n"

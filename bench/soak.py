@@ -2,7 +2,7 @@
 
     python bench/soak.py --seconds 180 --concurrency 16        # starts its own server
     python bench/soak.py --url http://127.0.0.1:8000 --seconds 60
-    python bench/soak.py --mixed --seconds 1800 --concurrency 8  # 2,048 to 50,000 points, a fifth bad
+    python bench/soak.py --mixed --seconds 1800 --concurrency 8  # 400 to 50,000 points, a fifth bad
 
 Checks: no crash, no 5xx, every good answer identical to the same input's answer at rest
 (determinism under concurrency), every bad upload its documented 4xx, and the server's memory
@@ -50,23 +50,27 @@ def uploads() -> tuple[dict[str, tuple[bytes, str]], dict[str, tuple[bytes, str,
     return good, bad
 
 
-MIXED_SIZES = (2048, 5000, 20000, 50000)
+# (points, class sent): uploads under the network's 2,048 points are filled up the card's number
+# of times for their class (2 for bottles, 3 for eyeglasses, 4 for mugs in 1.8.0), so the small
+# ones are sent as those classes to mix batches of every size the service runs
+MIXED_SIZES = ((400, "mug"), (700, "bottle"), (1000, "eyeglasses"), (2048, "mug"), (5000, "mug"), (20000, "mug"), (50000, "mug"))
 MIXED_BAD_SHARE = 0.2
 
 
 def mixed_uploads() -> dict[str, tuple[bytes, str]]:
-    """Clouds of the sizes robots send, from 2,048 to 50,000 points: the example mug, repeated
-    with 0.5 mm of noise per copy, as ``.npy`` (the sizes are what stress the allocator)."""
+    """Clouds of the sizes robots send, from 400 to 50,000 points: the example mug, drawn with
+    0.5 mm of noise per copy, as ``.npy`` (the sizes, and the fills of the small ones, are what
+    stress the allocator)."""
     from model.io.pointcloud import read_point_cloud
 
     mug = read_point_cloud((ROOT / "examples" / "mug.ply").read_bytes(), "mug.ply").points
     rng = np.random.default_rng(1)
     good = {}
-    for size in MIXED_SIZES:
+    for size, class_name in MIXED_SIZES:
         cloud = mug[rng.integers(0, len(mug), size)] + rng.normal(0, 5e-4, (size, 3)).astype(np.float32)
         buf = io.BytesIO()
         np.save(buf, cloud.astype(np.float32))
-        good[f"mug_{size}.npy"] = (buf.getvalue(), "mug")
+        good[f"{class_name}_{size}.npy"] = (buf.getvalue(), class_name)
     return good
 
 
@@ -119,7 +123,7 @@ def run_soak(
 ) -> dict:
     """Warm up at full concurrency (thread pools and allocator caches fill), then measure.
 
-    ``mixed``: the good uploads are clouds of 2,048 to 50,000 points and a fifth of all requests
+    ``mixed``: the good uploads are clouds of 400 to 50,000 points and a fifth of all requests
     are bad files; otherwise the examples and a blob, with bad files as often as each good one."""
     good, bad = uploads()
     bad_share = None
@@ -248,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=180)
     parser.add_argument("--concurrency", type=int, default=16)
     parser.add_argument("--max-requests", type=int, default=100_000)
-    parser.add_argument("--mixed", action="store_true", help="clouds of 2,048 to 50,000 points, a fifth of requests bad files")
+    parser.add_argument("--mixed", action="store_true", help="clouds of 400 to 50,000 points, a fifth of requests bad files")
     parser.add_argument("--env", action="append", default=[], metavar="NAME=VALUE", help="a setting for the server it starts")
     args = parser.parse_args(argv)
     proc = None

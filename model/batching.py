@@ -33,8 +33,8 @@ class MicroBatcher:
         self._thread.start()
 
     def __call__(self, points: torch.Tensor, class_ids: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
-        """(B, 3, N), (B,), (B, N, k) -> (B, 12, N): one request's clouds (one, or six when the
-        pose is unknown), answered from a shared batch."""
+        """(B, 3, N), (B,), (B, N, k) -> (B, 12, N): one request's clouds (one a pass from the
+        segmenter, ``model.inference.FRAMES_PER_PASS``), answered from a shared batch."""
         done: Future = Future()
         self._queue.put((points, class_ids, neighbours, done))
         return done.result()

@@ -31,6 +31,10 @@ from model.weights import load_torchscript
 
 Network = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 ORIENTATIONS = ("up", "any")
+# Frames of one request (fills, views, up candidates) each forward pass takes. On two CPU cores
+# one at a time was faster than all in one batch and held far less memory: the network's
+# per-frame k-NN and edge features outgrow the caches (python bench/passes.py, docs/passes.md).
+FRAMES_PER_PASS = 1
 
 
 @dataclass
@@ -58,16 +62,27 @@ class Segmentation:
     fill_probability: np.ndarray | None = None
 
 
-def graspable_probability(network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
-    """(F, N, 3) network-frame clouds -> (F, N) graspable probability, in one forward pass: the
-    softmax over the class's two parts. ``class_ids`` (F,) and ``neighbours`` (F, N, k) may have a
-    leading 1 to share one class and one neighbourhood across the frames (poses, views)."""
-    pts = torch.from_numpy(np.ascontiguousarray(frames)).transpose(1, 2).contiguous()
-    cls = torch.from_numpy(np.asarray(class_ids, dtype=np.int64)).expand(len(frames))
-    nbr = torch.from_numpy(np.asarray(neighbours, dtype=np.int64))
-    nbr = nbr.expand(len(frames), -1, -1)
-    scores = class_part_scores(network(pts, cls, nbr), cls)
-    return torch.softmax(scores, dim=1)[:, 1].numpy()
+def graspable_probability(
+    network: Network, frames: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, per_pass: int | None = None
+) -> np.ndarray:
+    """(F, N, 3) network-frame clouds -> (F, N) graspable probability: the softmax over the
+    class's two parts, ``per_pass`` frames a forward pass (None: all in one). ``class_ids`` (F,)
+    and ``neighbours`` (F, N, k) may have a leading 1 to share one class and one neighbourhood
+    across the frames (poses, views, fills)."""
+    step = len(frames) if per_pass is None else per_pass
+    if step < 1:
+        raise ValueError(f"per_pass must be 1 or more, got {per_pass}")
+    class_ids = np.broadcast_to(np.asarray(class_ids, dtype=np.int64), (len(frames),))
+    neighbours = np.asarray(neighbours, dtype=np.int64)
+    neighbours = np.broadcast_to(neighbours, (len(frames), *neighbours.shape[1:]))
+    out = []
+    for start in range(0, len(frames), step):
+        sl = slice(start, start + step)
+        pts = torch.from_numpy(np.ascontiguousarray(frames[sl])).transpose(1, 2).contiguous()
+        cls = torch.from_numpy(np.array(class_ids[sl]))  # copies: a broadcast view is read-only
+        scores = class_part_scores(network(pts, cls, torch.from_numpy(np.array(neighbours[sl]))), cls)
+        out.append(torch.softmax(scores, dim=1)[:, 1].numpy())
+    return np.concatenate(out)
 
 
 class Segmenter:
@@ -79,8 +94,16 @@ class Segmenter:
     pass a request sets 1).
     """
 
-    def __init__(self, network: torch.nn.Module, card: ModelCard, forward: Network | None = None, max_fills: int = MAX_FILLS) -> None:
+    def __init__(
+        self,
+        network: torch.nn.Module,
+        card: ModelCard,
+        forward: Network | None = None,
+        max_fills: int = MAX_FILLS,
+        frames_per_pass: int = FRAMES_PER_PASS,
+    ) -> None:
         self.network = network
+        self.frames_per_pass = frames_per_pass
         self.forward: Network = network if forward is None else forward
         self.card = card
         self.points = card.points
@@ -145,9 +168,9 @@ class Segmenter:
     @torch.inference_mode()
     def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1, fills: int | None = None) -> Segmentation:
         """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
-        ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses in
-        one batch, model.geometry.pose), about six times the network's time. ``views`` > 1
-        averages that many test-time views (model.geometry.views), one forward pass each. The
+        ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses on
+        one shared neighbourhood, model.geometry.pose), about six times the network's time. ``views`` > 1
+        averages that many test-time views (model.geometry.views), a forward pass each. The
         card's rules (logit shift, smoothing, end segment), if any, come last, after the pose is
         chosen and the views averaged. An upload smaller than the network's count is filled up
         the card's number of times for its class (``fills`` overrides it), each fill on its own
@@ -174,9 +197,9 @@ class Segmenter:
             nbs += [self._neighbourhood(f) for f in framed[1:]]
             mesh_s = time.perf_counter() - t1
             batch = [frames] + [apply_views(f, maps) for f in framed[1:]]
-            probs = graspable_probability(self.forward, np.concatenate(batch), cls, _per_frame(nbs, len(maps)))
+            probs = graspable_probability(self.forward, np.concatenate(batch), cls, _per_frame(nbs, len(maps)), self.frames_per_pass)
         else:
-            first = graspable_probability(self.forward, frames, cls, nbs[0].indices[None])
+            first = graspable_probability(self.forward, frames, cls, nbs[0].indices[None], self.frames_per_pass)
             chosen = self.up_prior.choose(first, class_id)
             turn = rotation_to_z(ups[chosen])
             framed = [frames[chosen]] + [to_network_frame(u @ turn.T) for _, u in clouds[1:]]
@@ -187,7 +210,7 @@ class Segmenter:
             probs = first[chosen][None]
             if batch:
                 rest = _per_frame(nbs, len(maps))[1:]
-                probs = np.vstack([probs, graspable_probability(self.forward, np.concatenate(batch), cls, rest)])
+                probs = np.vstack([probs, graspable_probability(self.forward, np.concatenate(batch), cls, rest, self.frames_per_pass)])
         per_fill = probs.reshape(count, len(maps), -1).mean(axis=1)
         # the rules read distances and the principal axis only, so any pose of a fill serves them
         rule_points = [frames[0]] + framed[1:]

@@ -49,11 +49,7 @@ def network_probabilities(
     network: Network, framed: np.ndarray, class_ids: np.ndarray, neighbours: np.ndarray, batch_size: int = 8
 ) -> np.ndarray:
     """(S, N, 3) clouds already in the network frame -> (S, N), ``batch_size`` clouds a pass."""
-    out = []
-    for start in range(0, len(framed), batch_size):
-        sl = slice(start, start + batch_size)
-        out.append(graspable_probability(network, framed[sl], class_ids[sl], neighbours[sl]))
-    return np.concatenate(out)
+    return graspable_probability(network, framed, class_ids, neighbours, batch_size)
 
 
 def score(probabilities: np.ndarray, labels: np.ndarray, class_ids: np.ndarray) -> SegmentationScores:

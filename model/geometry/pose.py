@@ -3,8 +3,8 @@
 The network is trained z-up (with small tilts), so a cloud in an arbitrary pose must be turned
 upright first. The up axis of the generator's objects, and of real ones, lies along one of the
 cloud's principal axes (a bottle's long axis, a knife's thinnest one), so the six signed
-principal axes are the candidates. The network labels the cloud once per candidate, in one batch,
-and the candidate is chosen by how confident those labels are, weighed against how often each
+principal axes are the candidates. The network labels the cloud once per candidate, on one shared
+neighbourhood, and the candidate is chosen by how confident those labels are, weighed against how often each
 principal axis is the up axis for the class in the training split. Everything here is a function
 of the cloud's shape, not its pose, so the answer does not depend on how the cloud was turned.
 

@@ -304,3 +304,31 @@ def test_a_card_naming_an_unknown_body_axis_class_is_refused(shipped):
     card["pose"]["body_axis"] = {"classes": ["cup"], "max_ratio": 0.75, "neighbours": 40}
     with pytest.raises(CardError, match="unknown classes"):
         ModelCard.parse(card)
+
+
+@pytest.mark.parametrize("orientation", ["up", "any"])
+def test_a_request_runs_its_frames_one_a_pass_with_the_labels_of_one_batch(shipped, mug, orientation):
+    """Fills, views and up candidates go through the network one frame a pass (FRAMES_PER_PASS,
+    faster and lighter on CPU: bench/passes.py); all in one pass gives the same answer to float32
+    rounding. ``per_pass`` below 1 is refused."""
+    from model.inference import FRAMES_PER_PASS, graspable_probability
+
+    points = mug[0][:: len(mug[0]) // 400][:400]
+    card = ModelCard.parse({**shipped.card.as_dict(), "fills": {"counts": {"mug": 3}}})
+    batch_sizes: list[int] = []
+
+    def recording(pts, cls, nbr):
+        batch_sizes.append(int(pts.shape[0]))
+        return shipped.network(pts, cls, nbr)
+
+    served = Segmenter(shipped.network, card, recording)
+    each = served.segment(points, 4, orientation, views=2)
+    candidates = len(served.up_prior.candidates(served.sample(points)[1], 4)) if orientation == "any" else 1
+    frames = 3 * 2 + candidates - 1  # fills x views, and the up candidates not kept (two along a mug's body axis)
+    assert FRAMES_PER_PASS == 1 and batch_sizes == [1] * frames
+    together = Segmenter(shipped.network, card, frames_per_pass=frames).segment(points, 4, orientation, views=2)
+    gap = np.abs(each.fill_probability - together.fill_probability)
+    assert np.median(gap) < 1e-5 and gap.max() < 0.2  # feature-space k-NN near-ties move a few points (README)
+    assert (each.labels != together.labels).mean() < 0.01
+    with pytest.raises(ValueError, match="per_pass"):
+        graspable_probability(shipped.network, np.zeros((2, 8, 3), np.float32), np.array([0]), np.zeros((1, 8, 2)), 0)
