@@ -32,8 +32,8 @@ from model.weights import load_torchscript
 Network = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 ORIENTATIONS = ("up", "any")
 # Frames of one request (fills, views, up candidates) each forward pass takes. On two CPU cores
-# one at a time was faster than all in one batch and held far less memory: the network's
-# per-frame k-NN and edge features outgrow the caches (python bench/passes.py, docs/passes.md).
+# one at a time was faster than all in one batch and held far less memory (python
+# bench/passes.py, docs/passes.md); a GPU deployment would want them batched.
 FRAMES_PER_PASS = 1
 
 
@@ -102,6 +102,8 @@ class Segmenter:
         max_fills: int = MAX_FILLS,
         frames_per_pass: int = FRAMES_PER_PASS,
     ) -> None:
+        if frames_per_pass < 1:
+            raise ValueError(f"frames_per_pass must be 1 or more, got {frames_per_pass}")
         self.network = network
         self.frames_per_pass = frames_per_pass
         self.forward: Network = network if forward is None else forward

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from model.card import CardError, ModelCard
-from model.inference import Segmenter
+from model.inference import FRAMES_PER_PASS, Segmenter, graspable_probability
 from model.io.pointcloud import read_labels, read_point_cloud
 from model.metrics import object_iou
 from model.weights import DEFAULT_WEIGHTS
@@ -311,8 +311,6 @@ def test_a_request_runs_its_frames_one_a_pass_with_the_labels_of_one_batch(shipp
     """Fills, views and up candidates go through the network one frame a pass (FRAMES_PER_PASS,
     faster and lighter on CPU: bench/passes.py); all in one pass gives the same answer to float32
     rounding. ``per_pass`` below 1 is refused."""
-    from model.inference import FRAMES_PER_PASS, graspable_probability
-
     points = mug[0][:: len(mug[0]) // 400][:400]
     card = ModelCard.parse({**shipped.card.as_dict(), "fills": {"counts": {"mug": 3}}})
     batch_sizes: list[int] = []
@@ -332,3 +330,5 @@ def test_a_request_runs_its_frames_one_a_pass_with_the_labels_of_one_batch(shipp
     assert (each.labels != together.labels).mean() < 0.01
     with pytest.raises(ValueError, match="per_pass"):
         graspable_probability(shipped.network, np.zeros((2, 8, 3), np.float32), np.array([0]), np.zeros((1, 8, 2)), 0)
+    with pytest.raises(ValueError, match="frames_per_pass"):
+        Segmenter(shipped.network, card, frames_per_pass=0)
