@@ -7,7 +7,7 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 # the version the exported card records: set it for a new release (make export VERSION=1.4.0)
-VERSION ?= 1.8.0
+VERSION ?= 1.8.1
 # the post-processing the card serves after the network, chosen on validation by bench/postprocess.py
 # (docs/model.md): a checkpoint's export records none unless told; tests/test_release.py holds
 # these to the shipped card
@@ -21,7 +21,7 @@ BODY_AXIS ?= mug
 # how far past the training range of graspable shares an up candidate still counts as inside
 SHARE_SLACK ?= 0.2
 # per class, the fills of an upload smaller than the network's count averaged (bench/fills.py)
-FILLS ?= bottle=2,eyeglasses=3,mug=4,scissors=2
+FILLS ?= bottle=3,eyeglasses=4,mug=4,scissors=2
 # the surface graph the card serves for mesh neighbourhoods (model.geometry.neighbourhood.GRAPHS)
 GRAPH ?= tangent
 

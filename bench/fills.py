@@ -7,8 +7,8 @@ random (``model.geometry.resample``), so its labels depend on the draw. The serv
 several fills, each with its own neighbourhood and the card's rules, and average their
 probabilities (``Fills``, the card's ``fills``). Each object is served once with the most fills
 measured; the first n fills' mean is what a card with n fills for its class serves, since fill i
-is drawn from its own fixed seed and the pose is found on the first, up to float32 rounding
-between batch sizes (all fills run as one batch), which can flip a label within a rounding of 0.5.
+is drawn from its own fixed seed and runs through the network in a pass of its own
+(``model.inference.FRAMES_PER_PASS``), and the pose is found on the first.
 
 Measured on the validation objects sent as the client protocols whose clouds are small (``sparse``,
 ``voxel``: the clean and single-view ones have 2,048 points or more, and are not affected), and,
@@ -34,7 +34,7 @@ from model.evaluation.protocols import LabelledObject, real_objects, sent_object
 from model.inference import Segmenter
 from model.metrics import object_iou, summarize
 
-COUNTS = (1, 2, 3, 4, 6)
+COUNTS = (1, 2, 3, 4, 6, 8)  # up to MAX_FILLS
 VAL_PROTOCOLS = ("sparse", "voxel")
 MARGIN = 0.25  # mIoU points: under it a count's gain is not told from the draw's noise
 LATENCY_POINTS = 500  # a sparse upload, as the latency table sends it

@@ -29,7 +29,7 @@ import torch
 
 ROOT = Path(__file__).resolve().parent.parent
 FRAMES = (1, 2, 4, 6)
-# (label, points sent, class, orientation, fills, frames the request runs with the 1.8.0 card)
+# (label, points sent, class, orientation, fills, frames the request runs with the 1.8.1 card)
 REQUESTS = (
     ("400-point mug, one fill (`GRASPSEG_MAX_FILLS=1`)", 400, "mug", "up", 1, 1),
     ("400-point mug, the card's 4 fills", 400, "mug", "up", 4, 4),

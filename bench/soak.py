@@ -51,7 +51,7 @@ def uploads() -> tuple[dict[str, tuple[bytes, str]], dict[str, tuple[bytes, str,
 
 
 # (points, class sent): uploads under the network's 2,048 points are filled up the card's number
-# of times for their class (2 for bottles, 3 for eyeglasses, 4 for mugs in 1.8.0), so the small
+# of times for their class (3 for bottles, 4 for eyeglasses and mugs in 1.8.1), so the small
 # ones are sent as those classes to mix batches of every size the service runs
 MIXED_SIZES = ((400, "mug"), (700, "bottle"), (1000, "eyeglasses"), (2048, "mug"), (5000, "mug"), (20000, "mug"), (50000, "mug"))
 MIXED_BAD_SHARE = 0.2

@@ -35,7 +35,7 @@ def test_each_fill_count_scores_the_first_fills_of_one_served_call(random_weight
 
 def test_a_class_gets_the_fewest_fills_near_the_best_and_one_unless_they_gain():
     fills = load_bench("fills")
-    gains = {1: 90.0, 2: 91.0, 3: 91.05, 4: 91.1, 6: 91.2}  # 2 is within the margin of the best
+    gains = {1: 90.0, 2: 91.0, 3: 91.05, 4: 91.1, 6: 91.2, 8: 91.2}  # 2 is within the margin of the best
     flat = {n: 90.0 + 0.1 * (n > 1) for n in fills.COUNTS}  # gains less than the margin
     ends = {c.name: 100.0 for c in CLASSES}
     by_count = {n: ({c.name: (gains[n] if c.name == "mug" else flat[n]) for c in CLASSES}, ends) for n in fills.COUNTS}

@@ -32,7 +32,7 @@ spec:
           type: RuntimeDefault
       containers:
         - name: graspseg
-          image: localhost/graspseg:1.8.0
+          image: localhost/graspseg:1.8.1
           imagePullPolicy: IfNotPresent
           ports:
             - name: http
