@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 from latency import segment_latency
-from served import served_arguments, served_segmenter
+from served import served_arguments, served_segmenter, time_section, write_page
 
 from model.classes import CLASSES
 from model.data.dataset import load_split
@@ -107,11 +107,8 @@ def main(argv: list[str] | None = None) -> None:
     points = [sparse(p, y, rng, (LATENCY_POINTS, LATENCY_POINTS)).points for p, y in zip(split.points, split.labels, strict=True)]
     small = replace(split, points=np.stack(points))  # the same objects sent as 500-point clouds
     latency = segment_latency(segmenter, small, {n: {"fills": n} for n in COUNTS})
-    lines += ["", "## Time", "", f"| fills | ms per {LATENCY_POINTS}-point request, median of 20, without HTTP |", "|---|---|"]
-    lines += [f"| {n} | {ms:.0f} |" for n, ms in latency.items()]
-    text = "\n".join(lines) + "\n"
-    args.out.write_text(text)
-    print(text)
+    lines += time_section("fills", latency, f"{LATENCY_POINTS}-point request")
+    write_page(args.out, lines)
 
 
 if __name__ == "__main__":

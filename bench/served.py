@@ -23,6 +23,20 @@ def served_arguments(description: str, out: Path, argv: list[str] | None = None)
     return parser.parse_args(argv)
 
 
+def time_section(setting: str, latency: dict[int, float], request: str = "request") -> list[str]:
+    """The benches' "Time" table as Markdown lines: each value of ``setting`` and its median ms
+    per ``request`` (``segment_latency``'s answer)."""
+    lines = ["", "## Time", "", f"| {setting} | ms per {request}, median of 20, without HTTP |", "|---|---|"]
+    return lines + [f"| {n} | {ms:.0f} |" for n, ms in latency.items()]
+
+
+def write_page(out: Path, lines: list[str]) -> None:
+    """Write a bench's Markdown page to ``out`` and print it."""
+    text = "\n".join(lines) + "\n"
+    out.write_text(text)
+    print(text)
+
+
 def served_segmenter(weights: Path) -> tuple[Segmenter, dict]:
     """The segmenter the service builds from ``weights`` (on two threads, as the service's
     default), and the card as written."""

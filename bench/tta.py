@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 from latency import segment_latency
-from served import served_arguments, served_segmenter
+from served import served_arguments, served_segmenter, time_section, write_page
 
 from model.classes import CLASSES
 from model.data.dataset import load_split
@@ -136,11 +136,8 @@ def main(argv: list[str] | None = None) -> None:
                 )
     split = load_split(args.data / "val.npz")
     latency = segment_latency(segmenter, split, {n: {"views": n} for n in range(1, MAX_VIEWS + 1)})
-    lines += ["", "## Time", "", "| `views` | ms per request, median of 20, without HTTP |", "|---|---|"]
-    lines += [f"| {n} | {ms:.0f} |" for n, ms in latency.items()]
-    text = "\n".join(lines) + "\n"
-    args.out.write_text(text)
-    print(text)
+    lines += time_section("`views`", latency)
+    write_page(args.out, lines)
 
 
 if __name__ == "__main__":
