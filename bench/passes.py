@@ -44,12 +44,12 @@ def measure(cell: dict, weights: Path, repeats: int) -> dict:
 
     torch.set_num_threads(2)
     rng = np.random.default_rng(0)
+    per_pass = cell["frames"] if cell["per_pass"] == "all" else 1
     if cell["kind"] == "forward":
         segmenter = Segmenter.from_file(weights)
         cloud = rng.normal(size=(segmenter.points, 3)).astype(np.float32)
         frames = np.repeat(cloud[None], cell["frames"], axis=0)
         neighbours = segmenter._neighbourhood(cloud).indices[None]
-        per_pass = cell["frames"] if cell["per_pass"] == "all" else 1
 
         def run() -> None:
             with torch.inference_mode():
@@ -59,7 +59,6 @@ def measure(cell: dict, weights: Path, repeats: int) -> dict:
         from model.weights import load_torchscript
 
         network, card = load_torchscript(weights)
-        per_pass = cell["frames"] if cell["per_pass"] == "all" else 1
         segmenter = Segmenter(network, ModelCard.parse(card), frames_per_pass=per_pass)
         cloud = rng.normal(size=(cell["points"], 3)).astype(np.float32) * 0.05
         class_id = resolve_class(cell["class"]).id
