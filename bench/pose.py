@@ -25,7 +25,6 @@ at each neighbour count and largest ratio, on validation and the real objects (e
 from __future__ import annotations
 
 import argparse
-import hashlib
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -34,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from latency import segment_latency
+from served import MemoForward
 
 from model.card import ModelCard, NeighbourhoodCard
 from model.classes import CLASSES, class_names
@@ -155,20 +155,6 @@ def per_class_section(results: dict, prior: UpPrior, names: list[str]) -> list[s
         f"{prior.weight:g} for every class: {compared}.",
     ]
     return lines
-
-
-class MemoForward:
-    """The network, answering a forward pass it has seen before from memory: the real objects are
-    sent once per weight, and only the choice among the six candidates differs between weights."""
-
-    def __init__(self, network) -> None:
-        self.network, self.seen = network, {}
-
-    def __call__(self, points: torch.Tensor, class_ids: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
-        key = hashlib.sha256(points.numpy().tobytes() + class_ids.numpy().tobytes() + neighbours.numpy().tobytes()).digest()
-        if key not in self.seen:
-            self.seen[key] = self.network(points, class_ids, neighbours)
-        return self.seen[key]
 
 
 def section_head(title: str, text: str, columns: list[str]) -> list[str]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 from pathlib import Path
 
 import torch
@@ -37,9 +38,24 @@ def write_page(out: Path, lines: list[str]) -> None:
     print(text)
 
 
-def served_segmenter(weights: Path) -> tuple[Segmenter, dict]:
+def served_segmenter(weights: Path, memo: bool = False) -> tuple[Segmenter, dict]:
     """The segmenter the service builds from ``weights`` (on two threads, as the service's
-    default), and the card as written."""
+    default), and the card as written; ``memo``: its forward passes answered by ``MemoForward``."""
     torch.set_num_threads(2)
     network, card = load_torchscript(weights)
-    return Segmenter(network, ModelCard.parse(card)), card
+    return Segmenter(network, ModelCard.parse(card), MemoForward(network) if memo else None), card
+
+
+class MemoForward:
+    """The network, answering a forward pass it has seen before from memory, for benches that
+    serve the same clouds again under rules that differ only after the network (pose weights,
+    post-processing)."""
+
+    def __init__(self, network) -> None:
+        self.network, self.seen = network, {}
+
+    def __call__(self, points: torch.Tensor, class_ids: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
+        key = hashlib.sha256(points.numpy().tobytes() + class_ids.numpy().tobytes() + neighbours.numpy().tobytes()).digest()
+        if key not in self.seen:
+            self.seen[key] = self.network(points, class_ids, neighbours)
+        return self.seen[key]
