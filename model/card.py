@@ -104,6 +104,14 @@ class EndSegmentCard(BaseModel):
         return value
 
 
+class CapStepCard(EndSegmentCard):
+    """Class names whose graspable part's edge is moved to the radius step, and where the step is
+    looked for (model.geometry.cap_step)."""
+
+    window: float = Field(gt=0)
+    band: float = Field(gt=0)
+
+
 class FillsCard(BaseModel):
     """Class name -> fills of a smaller upload averaged (model.geometry.resample.Fills)."""
 
@@ -124,6 +132,7 @@ class PostprocessCard(BaseModel):
     smoothing: SmoothingCard | None = None
     logit_shift: LogitShiftCard | None = None
     end_segment: EndSegmentCard | None = None
+    cap_step: CapStepCard | None = None
 
 
 class ModelCard(BaseModel):

@@ -21,6 +21,7 @@ import torch
 
 from model.classes import CLASSES
 from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_split
+from model.geometry.cap_step import CapStep
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, SHARE_SLACK, BodyAxisRule, check_share_slack, parse_class_weights, up_rank_counts
@@ -165,8 +166,18 @@ def _shift_card(shift: LogitShift) -> dict:
     return {"offsets": shift.as_card(), "source": "model.threshold; chosen with bench/postprocess.py (docs/model.md says on what)"}
 
 
-def _end_card(rule: EndSegment) -> dict:
-    return {**rule.as_card(), "source": "model.geometry.end_segment; chosen by bench/postprocess.py"}
+# where each class rule's card section comes from (its module; the bench that chooses it)
+_RULE_SOURCES = {
+    EndSegment.CARD_KEY: "model.geometry.end_segment; chosen by bench/postprocess.py",
+    CapStep.CARD_KEY: "model.geometry.cap_step; chosen by bench/cap_step.py",
+}
+
+
+def _with_rule(fields: dict, rule: EndSegment) -> dict:
+    """The card's fields with one class rule's section (end segment, cap step) under
+    ``postprocess`` replaced; a rule naming no class is recorded so, and served as none."""
+    card = {**rule.as_card(), "source": _RULE_SOURCES[rule.CARD_KEY]}
+    return {**fields, "postprocess": {**fields.get("postprocess", {}), rule.CARD_KEY: card}}
 
 
 def _with_pose_weights(pose: dict, weights: dict[str, float]) -> dict:
@@ -209,12 +220,14 @@ def rescript(
     body_axis: BodyAxisRule | None = None,
     share_slack: float | None = None,
     fills: Fills | None = None,
+    cap_step: CapStep | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
-    segment classes (``end_segment``, none when empty), upsampling (``upsample``), per-class
+    segment classes (``end_segment``, none when empty), cap-step classes (``cap_step``, none when
+    empty), upsampling (``upsample``), per-class
     up-axis weights (``pose_weights``, none when empty), body-axis classes (``body_axis``),
     graspable-share slack (``share_slack``) or per-class fills (``fills``, one for every class when
     empty), not to what it learnt. None keeps what the card holds."""
@@ -225,8 +238,9 @@ def rescript(
     fields["rescripted_from"] = {"version": old["version"], "sha256": old["sha256"]}
     if shift is not None:
         fields["postprocess"] = {**fields.get("postprocess", {}), "logit_shift": _shift_card(shift)}
-    if end_segment is not None:
-        fields["postprocess"] = {**fields.get("postprocess", {}), "end_segment": _end_card(end_segment)}
+    for rule in (end_segment, cap_step):
+        if rule is not None:
+            fields = _with_rule(fields, rule)
     if upsample is not None:
         fields["upsample"] = upsample
     if fills is not None:
@@ -303,6 +317,13 @@ def main(argv: list[str] | None = None) -> None:
         "for exported weights",
     )
     parser.add_argument(
+        "--cap-step",
+        default=None,
+        help="classes whose graspable part's edge is moved to where the radius steps out, after the end segment, NAME,... "
+        "such as bottle (chosen on validation by bench/cap_step.py, with its window and band); 'none' for no class; "
+        "default: none for a checkpoint, the card's for exported weights",
+    )
+    parser.add_argument(
         "--upsample",
         choices=UPSAMPLE_METHODS,
         default=None,
@@ -354,9 +375,10 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--smoothing {args.smoothing!r}: {exc}; give K,BLEND,ROUNDS such as 20,0.7,1, or none")
     shift = _option(parser, "--logit-shift", args.logit_shift, LogitShift.parse, "give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
     end = _option(parser, "--end-segment", args.end_segment, EndSegment.parse, "give class names such as knife, or none")
+    cap = _option(parser, "--cap-step", args.cap_step, CapStep.parse, "give class names such as bottle, or none")
     fills = _option(parser, "--fills", args.fills, Fills.parse, f"give NAME=COUNT pairs, counts 1 to {MAX_FILLS}, such as mug=4, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis, args.share_slack, fills)
+        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis, args.share_slack, fills, cap)
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -391,8 +413,9 @@ def main(argv: list[str] | None = None) -> None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}
     if shift is not None and shift.offsets:
         fields.setdefault("postprocess", {})["logit_shift"] = _shift_card(shift)
-    if end is not None and end.classes:
-        fields.setdefault("postprocess", {})["end_segment"] = _end_card(end)
+    for rule in (end, cap):
+        if rule is not None and rule.classes:
+            fields = _with_rule(fields, rule)
     if fills is not None:
         fields = _with_fills(fields, fills)
     if "averaged_epochs" in state:

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from model.card import ModelCard
+from model.geometry.cap_step import CapStep
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import Neighbourhood, neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
@@ -56,6 +57,8 @@ class Segmentation:
     logit_shift: float = 0.0
     # whether the graspable part was drawn as one end segment (model.geometry.end_segment)
     end_segment: bool = False
+    # whether the graspable part's edge was moved to the radius step (model.geometry.cap_step)
+    cap_step: bool = False
     # fills of a smaller upload averaged (model.geometry.resample.Fills), and each one's
     # probabilities per received point, (fills, N): ``probability`` is their mean
     fills: int = 1
@@ -119,6 +122,7 @@ class Segmenter:
         self.smoothing = MeshSmoothing.from_card(recorded)
         self.shift = LogitShift.from_card(recorded)
         self.end_segment = EndSegment.from_card(recorded)
+        self.cap_step = CapStep.from_card(recorded)
         self.fills = Fills.from_card(recorded)
         if not 1 <= max_fills <= MAX_FILLS:
             raise ValueError(f"max_fills must be 1 to {MAX_FILLS}, got {max_fills}")
@@ -133,7 +137,7 @@ class Segmenter:
     def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
         class's logit shift, then the smoothing along its (N, k) mesh neighbours, then the end
-        segment along its (N, 3) points. One place, so that what ``bench/`` scores is what a
+        segment and the cap step along its (N, 3) network-frame points. One place, so that what ``bench/`` scores is what a
         request gets."""
         out = probabilities
         if self.shift is not None:
@@ -142,6 +146,8 @@ class Segmenter:
             out = self.smoothing.apply(out, neighbours)
         if self.end_segment is not None:
             out = self.end_segment.apply(out, points, class_id)
+        if self.cap_step is not None:
+            out = self.cap_step.apply(out, points, class_id)
         return out
 
     def sample(self, points: np.ndarray, draw: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -173,7 +179,7 @@ class Segmenter:
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses on
         one shared neighbourhood, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), a forward pass each. The
-        card's rules (logit shift, smoothing, end segment), if any, come last, after the pose is
+        card's rules (logit shift, smoothing, end segment, cap step), if any, come last, after the pose is
         chosen and the views averaged. An upload smaller than the network's count is filled up
         the card's number of times for its class (``fills`` overrides it), each fill on its own
         neighbourhood and with its own rules, and the fills' probabilities are averaged; the pose
@@ -214,9 +220,9 @@ class Segmenter:
                 rest = _per_frame(nbs, len(maps))[1:]
                 probs = np.vstack([probs, graspable_probability(self.forward, np.concatenate(batch), cls, rest, self.frames_per_pass)])
         per_fill = probs.reshape(count, len(maps), -1).mean(axis=1)
-        # the rules read distances and the principal axis only, so any pose of a fill serves them
-        rule_points = [frames[0]] + framed[1:]
-        answers = [self.postprocess(p, class_id, nb.indices, at) for p, nb, at in zip(per_fill, nbs, rule_points, strict=True)]
+        # each fill in the chosen pose's frame, whose z the cap step reads as up (the other rules
+        # read distances and the principal axis only)
+        answers = [self.postprocess(p, class_id, nb.indices, at) for p, nb, at in zip(per_fill, nbs, framed, strict=True)]
         t3 = time.perf_counter()
         if len(points) <= self.points:
             # every received point is itself among the first len(points) sampled (the fill comes
@@ -245,6 +251,7 @@ class Segmenter:
             smoothing=self.smoothing,
             logit_shift=self.shift.offset(class_id) if self.shift else 0.0,
             end_segment=self.end_segment is not None and self.end_segment.applies(class_id),
+            cap_step=self.cap_step is not None and self.cap_step.applies(class_id),
         )
 
 

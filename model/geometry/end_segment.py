@@ -15,7 +15,8 @@ same labels in any frame, unit or yaw the cloud is sent in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import ClassVar, Self
 
 import numpy as np
 
@@ -26,14 +27,22 @@ from model.classes import CLASSES, parse_class_names, require_class_names
 MARGIN = 1e-3
 
 
+def relabel(probabilities: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """``probabilities`` with the points ``inside`` made graspable and the rest not, each moved
+    across 0.5 by no more than ``MARGIN``, in their own dtype."""
+    out = np.where(inside, np.maximum(probabilities, 0.5 + MARGIN), np.minimum(probabilities, 0.5 - MARGIN))
+    return out.astype(np.asarray(probabilities).dtype)
+
+
 @dataclass(frozen=True)
 class EndSegment:
     """The classes (names) whose graspable part is drawn as one end segment."""
 
     classes: tuple[str, ...] = ()
+    CARD_KEY: ClassVar[str] = "end_segment"  # its section under the card's ``postprocess``
 
     def __post_init__(self) -> None:
-        require_class_names(self.classes, "end segment")
+        require_class_names(self.classes, self.CARD_KEY.replace("_", " "))
 
     def applies(self, class_id: int) -> bool:
         return CLASSES[class_id].name in self.classes
@@ -51,20 +60,22 @@ class EndSegment:
         if along[graspable].mean() > 0:  # measure from the end the part is nearer
             along = -along
         cut = np.partition(along, count - 1)[count - 1]
-        inside = along <= cut
-        out = np.where(inside, np.maximum(probabilities, 0.5 + MARGIN), np.minimum(probabilities, 0.5 - MARGIN))
-        return out.astype(np.asarray(probabilities).dtype)
+        return relabel(probabilities, along <= cut)
 
     def as_card(self) -> dict[str, list[str]]:
         return {"classes": list(self.classes)}
 
     @classmethod
-    def parse(cls, text: str) -> EndSegment:
-        """Classes from ``knife`` or ``knife,3`` (names or ids); ValueError names what is wrong."""
+    def parse(cls, text: str) -> Self:
+        """Classes from ``knife`` or ``knife,3`` (names or ids), the rest at their defaults;
+        ValueError names what is wrong."""
         return cls(tuple(parse_class_names(text)))
 
     @classmethod
-    def from_card(cls, card: dict) -> EndSegment | None:
-        """The rule a card records, or None where it names no class."""
-        rule = (card.get("postprocess") or {}).get("end_segment")
-        return cls(tuple(rule["classes"])) if rule and rule.get("classes") else None
+    def from_card(cls, card: dict) -> Self | None:
+        """The rule a card records under ``CARD_KEY``, or None where it names no class."""
+        rule = (card.get("postprocess") or {}).get(cls.CARD_KEY)
+        if not rule or not rule.get("classes"):
+            return None
+        settings = {f.name: rule[f.name] for f in fields(cls) if f.name != "classes" and f.name in rule}
+        return cls(tuple(rule["classes"]), **settings)

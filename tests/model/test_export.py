@@ -101,6 +101,22 @@ def test_a_logit_shift_is_recorded_in_the_card_and_none_removes_it(random_weight
     assert "NAME=OFFSET pairs" in capsys.readouterr().err
 
 
+def test_cap_step_classes_are_recorded_with_window_and_band_and_none_removes_them(random_weights, tmp_path, capsys):
+    from model.geometry.cap_step import BAND, WINDOW
+
+    stepped, kept, cleared = tmp_path / "stepped.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
+    main([str(random_weights), "--out", str(stepped), "--version", "9.9.9", "--cap-step", "bottle"])
+    rule = json.loads(stepped.with_suffix(".json").read_text())["postprocess"]["cap_step"]
+    assert (rule["classes"], rule["window"], rule["band"]) == (["bottle"], WINDOW, BAND)
+    main([str(stepped), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
+    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["cap_step"]["classes"] == ["bottle"]
+    main([str(stepped), "--out", str(cleared), "--version", "9.9.11", "--cap-step", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["cap_step"]["classes"] == []
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--cap-step", "jar"])
+    assert "class names such as bottle" in capsys.readouterr().err
+
+
 def test_end_segment_classes_are_recorded_in_the_card_and_none_removes_them(random_weights, tmp_path, capsys):
     ended, cleared = tmp_path / "ended.pt", tmp_path / "cleared.pt"
     main([str(random_weights), "--out", str(ended), "--version", "9.9.9", "--end-segment", "knife"])

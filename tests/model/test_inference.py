@@ -222,6 +222,30 @@ def test_the_cards_logit_shift_comes_before_the_smoothing_and_only_for_its_class
     np.testing.assert_allclose(other.probability, Segmenter(shipped.network, card).segment(points, 0).probability, atol=1e-6)
 
 
+def test_the_cards_cap_step_comes_last_in_the_network_frame_and_only_for_its_classes(shipped):
+    from model.data.generate import sample_shape
+    from model.geometry.cap_step import CapStep
+    from model.geometry.normalize import normalize_points, to_network_frame
+
+    bottle = sample_shape(0, 11)
+    points = bottle.points.astype(np.float64) * bottle.scale + bottle.centre  # in metres, as a client sends it
+    card = shipped.card.as_dict()
+    rules = {k: v for k, v in card.get("postprocess", {}).items() if k != "cap_step"}
+    without = Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": rules}))
+    rule = CapStep(("bottle",))
+    served = Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": {**rules, "cap_step": rule.as_card()}}))
+    raw, answer = without.segment(points, 0), served.segment(points, 0)
+    assert answer.cap_step and not raw.cap_step
+    framed = to_network_frame(normalize_points(points, np.float64)[0])  # 2,048 points: sent as they are
+    np.testing.assert_array_equal(answer.labels, rule.apply(raw.probability, framed, 0) > 0.5)
+    np.testing.assert_array_equal(answer.labels, (answer.probability > 0.5).astype(np.uint8))
+    assert (answer.labels != raw.labels).any()  # this bottle's edge is moved, and nearer the truth
+    assert object_iou(answer.labels, bottle.labels).mean > object_iou(raw.labels, bottle.labels).mean
+    mug = served.segment(points, 4)  # the same cloud sent as a mug: no rule
+    assert not mug.cap_step
+    np.testing.assert_allclose(mug.probability, without.segment(points, 4).probability, atol=1e-6)
+
+
 def test_the_cards_end_segment_comes_after_the_smoothing_and_only_for_its_classes(shipped, knife):
     from model.geometry.end_segment import EndSegment
 
