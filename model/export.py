@@ -227,10 +227,10 @@ def rescript(
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
     segment classes (``end_segment``, none when empty), cap-step classes (``cap_step``, none when
-    empty), upsampling (``upsample``), per-class
-    up-axis weights (``pose_weights``, none when empty), body-axis classes (``body_axis``),
-    graspable-share slack (``share_slack``) or per-class fills (``fills``, one for every class when
-    empty), not to what it learnt. None keeps what the card holds."""
+    empty), upsampling (``upsample``), per-class up-axis weights (``pose_weights``, none when
+    empty), body-axis classes (``body_axis``), graspable-share slack (``share_slack``) or
+    per-class fills (``fills``, one for every class when empty), not to what it learnt. None
+    keeps what the card holds."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())

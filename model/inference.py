@@ -137,8 +137,8 @@ class Segmenter:
     def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
         class's logit shift, then the smoothing along its (N, k) mesh neighbours, then the end
-        segment and the cap step along its (N, 3) network-frame points. One place, so that what ``bench/`` scores is what a
-        request gets."""
+        segment and the cap step along its (N, 3) network-frame points. One place, so that what
+        ``bench/`` scores is what a request gets."""
         out = probabilities
         if self.shift is not None:
             out = self.shift.apply(out, class_id)
