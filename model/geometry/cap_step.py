@@ -41,6 +41,15 @@ def circle_centre(xy: np.ndarray) -> np.ndarray:
     return solution[:2] if rank == 3 and np.all(np.isfinite(solution)) else xy.mean(axis=0)
 
 
+def _medians(values: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """The median of each slice ``values[start:stop]``, all in one call: the slices padded with
+    NaN to one width and ``np.nanmedian`` along it, which ignores the padding."""
+    offsets = np.arange(int((stops - starts).max()))
+    index = starts[:, None] + offsets
+    inside = index < stops[:, None]
+    return np.nanmedian(np.where(inside, values[np.minimum(index, len(values) - 1)], np.nan), axis=1)
+
+
 @dataclass(frozen=True)
 class CapStep(EndSegment):
     """The classes (names) whose graspable part's edge is moved to the radius step, and how far
@@ -80,16 +89,15 @@ class CapStep(EndSegment):
         starts = np.searchsorted(heights, candidates, "left")
         lows = np.searchsorted(heights, candidates - self.band, "left")
         highs = np.searchsorted(heights, candidates + self.band, "right")
-        best, best_step = cut, 0.0
-        for height, low, start, high in zip(candidates, lows, starts, highs, strict=True):
-            if start - low < MIN_POINTS or high - start < MIN_POINTS:
-                continue
-            step = float(np.median(radii[start:high]) - np.median(radii[low:start]))
-            if step > best_step:
-                best, best_step = height, step
-        if best_step == 0.0:  # nowhere wider above than below: no step to move to
+        usable = (starts - lows >= MIN_POINTS) & (highs - starts >= MIN_POINTS)
+        if not usable.any():
             return probabilities
-        return relabel(probabilities, along >= best)
+        steps = np.full(len(candidates), -np.inf)
+        steps[usable] = _medians(radii, starts[usable], highs[usable]) - _medians(radii, lows[usable], starts[usable])
+        best = int(np.argmax(steps))  # the first, lowest, of equal steps
+        if not steps[best] > 0:  # nowhere wider above than below: no step to move to
+            return probabilities
+        return relabel(probabilities, along >= candidates[best])
 
     def as_card(self) -> dict:
         return {"classes": list(self.classes), "window": self.window, "band": self.band}
