@@ -7,12 +7,15 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 # the version the exported card records: set it for a new release (make export VERSION=1.4.0)
-VERSION ?= 1.8.1
+VERSION ?= 1.9.0
 # the post-processing the card serves after the network, chosen on validation by bench/postprocess.py
 # (docs/model.md): a checkpoint's export records none unless told; tests/test_release.py holds
 # these to the shipped card
 SHIFT ?= bottle=0.5,eyeglasses=0.5,headphones=0.25,knife=-0.25,mug=1.25,scissors=0.25
 END_SEGMENT ?= knife
+# the classes whose graspable edge is moved to where the radius steps out (bench/cap_step.py); the
+# window and band are model.geometry.cap_step's
+CAP_STEP ?= bottle
 # per-class weights of the up-axis choice for orientation=any (bench/pose.py, docs/pose.md); the
 # rest take the card's one weight
 POSE_WEIGHTS ?= eyeglasses=10,headphones=1000,knife=0
@@ -75,7 +78,7 @@ finetune: dataset  ## the shipped weights fine-tuned by the shipped fine-tune re
 
 export: dataset  ## $(RUN)'s best epoch to weights/graspseg_dgcnn.pt and its card, then its test metrics
 	$(BIN)/graspseg-export $(RUN)/best.pt --out weights/graspseg_dgcnn.pt --version $(VERSION) --graph $(GRAPH) \
-		--logit-shift $(SHIFT) --end-segment $(END_SEGMENT) --pose-weights $(POSE_WEIGHTS) \
+		--logit-shift $(SHIFT) --end-segment $(END_SEGMENT) --cap-step $(CAP_STEP) --pose-weights $(POSE_WEIGHTS) \
 		--body-axis $(BODY_AXIS) --share-slack $(SHARE_SLACK) --fills $(FILLS)
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --protocols all --write-card
 

@@ -5,6 +5,7 @@ import json
 import re
 from pathlib import Path
 
+from model.geometry.cap_step import CapStep
 from model.geometry.end_segment import EndSegment
 from model.geometry.pose import BodyAxisRule, parse_class_weights
 from model.geometry.resample import Fills
@@ -30,6 +31,10 @@ def test_make_export_serves_the_shipped_logit_shift():
 
 def test_make_export_serves_the_shipped_end_segment():
     assert EndSegment.parse(makefile_default("END_SEGMENT")) == EndSegment.from_card(CARD)
+
+
+def test_make_export_serves_the_shipped_cap_step_with_its_window_and_band():
+    assert CapStep.parse(makefile_default("CAP_STEP")) == CapStep.from_card(CARD)
 
 
 def test_make_export_serves_the_shipped_up_axis_weights():
