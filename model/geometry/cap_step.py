@@ -53,7 +53,8 @@ def _medians(values: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.nd
 @dataclass(frozen=True)
 class CapStep(EndSegment):
     """The classes (names) whose graspable part's edge is moved to the radius step, and how far
-    (``window``) and over what height each side (``band``) the step is looked for."""
+    (``window``) and over what height each side (``band``) the step is looked for. It takes
+    ``EndSegment``'s class list, parsing and card round trip, under its own ``CARD_KEY``."""
 
     window: float = WINDOW
     band: float = BAND
