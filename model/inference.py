@@ -179,8 +179,8 @@ class Segmenter:
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses on
         one shared neighbourhood, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), a forward pass each. The
-        card's rules (logit shift, smoothing, end segment, cap step), if any, come last, after the pose is
-        chosen and the views averaged. An upload smaller than the network's count is filled up
+        card's rules (logit shift, smoothing, end segment, cap step), if any, come last, after
+        the pose is chosen and the views averaged. An upload smaller than the network's count is filled up
         the card's number of times for its class (``fills`` overrides it), each fill on its own
         neighbourhood and with its own rules, and the fills' probabilities are averaged; the pose
         is found on the first."""

@@ -6,9 +6,9 @@ millimetres off, up or down, because at 2,048 points a 2-3 mm step on a narrow n
 neighbourhoods. Keeping the network's decisions (which end of the up axis: the one nearer its
 graspable points; roughly where: its cut) and moving the cut, within ``window`` of the
 network's, to the point's height where the median radius over ``band`` above it exceeds the
-median over ``band`` below it by the most puts the edge on the geometry. The radius is measured from an axis fitted as a
-circle to the points near the cut, so that one camera's view of half the neck finds its centre
-too. Which classes take it, and its window and band, are chosen on validation by
+median over ``band`` below it by the most puts the edge on the geometry. The radius is measured
+from an axis fitted as a circle to the points near the cut, so that one camera's view of half
+the neck finds its centre too. Which classes take it, and its window and band, are chosen on validation by
 ``bench/cap_step.py`` and recorded in the weights card (``postprocess.cap_step``); weights whose
 card names none are served without it.
 
