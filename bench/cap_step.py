@@ -19,8 +19,7 @@ import itertools
 import time
 from pathlib import Path
 
-import numpy as np
-from served import served_arguments, served_segmenter, write_page
+from served import comparison, protocol_mean, served_arguments, served_segmenter, write_page
 
 from model.classes import CLASSES, class_names
 from model.data.dataset import load_split
@@ -40,11 +39,6 @@ def scores_with(segmenter: Segmenter, objects: list[LabelledObject], rule: CapSt
     return score_protocols(segmenter, objects, progress=False)
 
 
-def protocol_mean(results: dict[str, ProtocolScores], name: str) -> float:
-    """A class's mIoU, averaged over the protocols."""
-    return float(np.mean([r.scores.per_class[name] for r in results.values()]))
-
-
 def suggested(base: dict[str, float], grid: dict[tuple[float, float], dict[str, float]]) -> tuple[tuple[float, float], list[str]]:
     """From each class's protocol mean without the rule (``base``) and with each (window, band)
     of ``grid``: the (window, band) whose summed gain over the classes gaining ``MARGIN`` or more
@@ -55,20 +49,6 @@ def suggested(base: dict[str, float], grid: dict[tuple[float, float], dict[str, 
 
     best = max(grid, key=lambda key: sum(grid[key][n] - base[n] for n in kept(grid[key])))
     return best, kept(grid[best])
-
-
-def comparison(title: str, before: dict[str, ProtocolScores], after: dict[str, ProtocolScores], names: list[str]) -> list[str]:
-    """Markdown: per protocol and class, mIoU and end accuracy without and with the rule."""
-    lines = [f"## {title}", "", "mIoU without -> with (end accuracy % without -> with).", ""]
-    lines += ["| protocol | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
-    for p in before:
-        cells = [
-            f"{before[p].scores.per_class[n]:.2f} -> {after[p].scores.per_class[n]:.2f} "
-            f"({before[p].end_accuracy[n]:.1f} -> {after[p].end_accuracy[n]:.1f})"
-            for n in names
-        ]
-        lines.append(f"| {p} | " + " | ".join(cells) + " |")
-    return lines
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -104,12 +104,22 @@ class EndSegmentCard(BaseModel):
         return value
 
 
-class CapStepCard(EndSegmentCard):
-    """Class names whose graspable part's edge is moved to the radius step, and where the step is
-    looked for (model.geometry.cap_step)."""
+class ProfileStepCard(EndSegmentCard):
+    """Class names whose graspable part's edge is moved to a step in the object's profile, and
+    where the step is looked for (model.geometry.profile_step: the cap step, the width step)."""
 
     window: float = Field(gt=0)
     band: float = Field(gt=0)
+
+
+class EndCheckCard(EndSegmentCard):
+    """Class names whose graspable end is checked against the blunter end, the network's margin
+    that keeps its own end, the share of the length each end covers and the ratio of their point
+    counts that moves the part (model.geometry.end_check)."""
+
+    margin: float = Field(ge=0, le=1)
+    tail: float = Field(gt=0, lt=0.5)
+    ratio: float = Field(ge=1)
 
 
 class FillsCard(BaseModel):
@@ -132,7 +142,9 @@ class PostprocessCard(BaseModel):
     smoothing: SmoothingCard | None = None
     logit_shift: LogitShiftCard | None = None
     end_segment: EndSegmentCard | None = None
-    cap_step: CapStepCard | None = None
+    end_check: EndCheckCard | None = None
+    width_step: ProfileStepCard | None = None
+    cap_step: ProfileStepCard | None = None
 
 
 class ModelCard(BaseModel):

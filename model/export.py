@@ -22,11 +22,13 @@ import torch
 from model.classes import CLASSES
 from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_split
 from model.geometry.cap_step import CapStep
+from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import LIKELIHOOD_WEIGHT, SHARE_SLACK, BodyAxisRule, check_share_slack, parse_class_weights, up_rank_counts
 from model.geometry.resample import MAX_FILLS, UPSAMPLE_METHODS, Fills
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
+from model.geometry.width_step import WidthStep
 from model.network.build import build_network
 from model.threshold import LogitShift
 from model.weights import card_path, load_torchscript, sha256_of
@@ -169,12 +171,14 @@ def _shift_card(shift: LogitShift) -> dict:
 # where each class rule's card section comes from (its module; the bench that chooses it)
 _RULE_SOURCES = {
     EndSegment.CARD_KEY: "model.geometry.end_segment; chosen by bench/postprocess.py",
+    EndCheck.CARD_KEY: "model.geometry.end_check; chosen by bench/end_rules.py",
+    WidthStep.CARD_KEY: "model.geometry.width_step; chosen by bench/end_rules.py",
     CapStep.CARD_KEY: "model.geometry.cap_step; chosen by bench/cap_step.py",
 }
 
 
 def _with_rule(fields: dict, rule: EndSegment) -> dict:
-    """The card's fields with one class rule's section (end segment, cap step) under
+    """The card's fields with one class rule's section (end segment, end check, width step, cap step) under
     ``postprocess`` replaced; a rule naming no class is recorded so, and served as none."""
     card = {**rule.as_card(), "source": _RULE_SOURCES[rule.CARD_KEY]}
     return {**fields, "postprocess": {**fields.get("postprocess", {}), rule.CARD_KEY: card}}
@@ -221,16 +225,19 @@ def rescript(
     share_slack: float | None = None,
     fills: Fills | None = None,
     cap_step: CapStep | None = None,
+    end_check: EndCheck | None = None,
+    width_step: WidthStep | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
-    segment classes (``end_segment``, none when empty), cap-step classes (``cap_step``, none when
-    empty), upsampling (``upsample``), per-class up-axis weights (``pose_weights``, none when
-    empty), body-axis classes (``body_axis``), graspable-share slack (``share_slack``) or
-    per-class fills (``fills``, one for every class when empty), not to what it learnt. None
-    keeps what the card holds."""
+    segment classes (``end_segment``, none when empty), end-check classes (``end_check``, none
+    when empty), width-step classes (``width_step``, none when empty), cap-step classes
+    (``cap_step``, none when empty), upsampling (``upsample``), per-class up-axis weights
+    (``pose_weights``, none when empty), body-axis classes (``body_axis``), graspable-share slack
+    (``share_slack``) or per-class fills (``fills``, one for every class when empty), not to
+    what it learnt. None keeps what the card holds."""
     network, old = load_torchscript(weights)
     model = build_network({"k": old["k"], "architecture": old.get("architecture", "dgcnn")})
     model.load_state_dict(network.state_dict())
@@ -238,7 +245,7 @@ def rescript(
     fields["rescripted_from"] = {"version": old["version"], "sha256": old["sha256"]}
     if shift is not None:
         fields["postprocess"] = {**fields.get("postprocess", {}), "logit_shift": _shift_card(shift)}
-    for rule in (end_segment, cap_step):
+    for rule in (end_segment, end_check, width_step, cap_step):
         if rule is not None:
             fields = _with_rule(fields, rule)
     if upsample is not None:
@@ -317,6 +324,20 @@ def main(argv: list[str] | None = None) -> None:
         "for exported weights",
     )
     parser.add_argument(
+        "--end-check",
+        default=None,
+        help="classes whose end segment is drawn from the other end where the network is unsure of its end and the "
+        "other end is blunter, after the end segment, NAME,... such as knife (chosen by bench/end_rules.py, with its "
+        "margin and tail); 'none' for no class; default: none for a checkpoint, the card's for exported weights",
+    )
+    parser.add_argument(
+        "--width-step",
+        default=None,
+        help="classes whose end segment's edge is moved to where the object narrows, after the end check, NAME,... such "
+        "as knife (chosen by bench/end_rules.py, with its window and band); 'none' for no class; default: none for a "
+        "checkpoint, the card's for exported weights",
+    )
+    parser.add_argument(
         "--cap-step",
         default=None,
         help="classes whose graspable part's edge is moved to where the radius steps out, after the end segment, NAME,... "
@@ -376,9 +397,25 @@ def main(argv: list[str] | None = None) -> None:
     shift = _option(parser, "--logit-shift", args.logit_shift, LogitShift.parse, "give NAME=OFFSET pairs such as mug=1,bottle=0.5, or none")
     end = _option(parser, "--end-segment", args.end_segment, EndSegment.parse, "give class names such as knife, or none")
     cap = _option(parser, "--cap-step", args.cap_step, CapStep.parse, "give class names such as bottle, or none")
+    check = _option(parser, "--end-check", args.end_check, EndCheck.parse, "give class names such as knife, or none")
+    width = _option(parser, "--width-step", args.width_step, WidthStep.parse, "give class names such as knife, or none")
     fills = _option(parser, "--fills", args.fills, Fills.parse, f"give NAME=COUNT pairs, counts 1 to {MAX_FILLS}, such as mug=4, or none")
     if card_path(args.checkpoint).exists():
-        rescript(args.checkpoint, args.out, args.version, shift, end, args.upsample, pose_weights, body_axis, args.share_slack, fills, cap)
+        rescript(
+            args.checkpoint,
+            args.out,
+            args.version,
+            shift,
+            end,
+            args.upsample,
+            pose_weights,
+            body_axis,
+            args.share_slack,
+            fills,
+            cap,
+            check,
+            width,
+        )
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
     config = state["config"]
@@ -413,7 +450,7 @@ def main(argv: list[str] | None = None) -> None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}
     if shift is not None and shift.offsets:
         fields.setdefault("postprocess", {})["logit_shift"] = _shift_card(shift)
-    for rule in (end, cap):
+    for rule in (end, check, width, cap):
         if rule is not None and rule.classes:
             fields = _with_rule(fields, rule)
     if fills is not None:

@@ -19,6 +19,7 @@ import torch
 
 from model.card import ModelCard
 from model.geometry.cap_step import CapStep
+from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import Neighbourhood, neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
@@ -26,6 +27,7 @@ from model.geometry.pose import UpPrior, candidate_frames, rotation_to_z
 from model.geometry.resample import MAX_FILLS, RESAMPLE_SEED, Fills, nearest_sampled, resample
 from model.geometry.smoothing import MeshSmoothing
 from model.geometry.views import apply_views, served_views
+from model.geometry.width_step import WidthStep
 from model.network.dgcnn import class_part_scores
 from model.threshold import LogitShift
 from model.weights import load_torchscript
@@ -57,6 +59,10 @@ class Segmentation:
     logit_shift: float = 0.0
     # whether the graspable part was drawn as one end segment (model.geometry.end_segment)
     end_segment: bool = False
+    # whether the end segment was checked against the blunter end (model.geometry.end_check)
+    end_check: bool = False
+    # whether its edge was moved to where the object narrows (model.geometry.width_step)
+    width_step: bool = False
     # whether the graspable part's edge was moved to the radius step (model.geometry.cap_step)
     cap_step: bool = False
     # fills of a smaller upload averaged (model.geometry.resample.Fills), and each one's
@@ -122,6 +128,8 @@ class Segmenter:
         self.smoothing = MeshSmoothing.from_card(recorded)
         self.shift = LogitShift.from_card(recorded)
         self.end_segment = EndSegment.from_card(recorded)
+        self.end_check = EndCheck.from_card(recorded)
+        self.width_step = WidthStep.from_card(recorded)
         self.cap_step = CapStep.from_card(recorded)
         self.fills = Fills.from_card(recorded)
         if not 1 <= max_fills <= MAX_FILLS:
@@ -137,7 +145,8 @@ class Segmenter:
     def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
         class's logit shift, then the smoothing along its (N, k) mesh neighbours, then the end
-        segment and the cap step along its (N, 3) network-frame points. One place, so that what
+        segment, the end check, the width step and the cap step along its (N, 3) network-frame
+        points. One place, so that what
         ``bench/`` scores is what a request gets."""
         out = probabilities
         if self.shift is not None:
@@ -146,6 +155,10 @@ class Segmenter:
             out = self.smoothing.apply(out, neighbours)
         if self.end_segment is not None:
             out = self.end_segment.apply(out, points, class_id)
+        if self.end_check is not None:
+            out = self.end_check.apply(out, points, class_id)
+        if self.width_step is not None:
+            out = self.width_step.apply(out, points, class_id)
         if self.cap_step is not None:
             out = self.cap_step.apply(out, points, class_id)
         return out
@@ -179,7 +192,7 @@ class Segmenter:
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses on
         one shared neighbourhood, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), a forward pass each. The
-        card's rules (logit shift, smoothing, end segment, cap step), if any, come last, after
+        card's rules (logit shift, smoothing, end segment, end check, width step, cap step), if any, come last, after
         the pose is chosen and the views averaged. An upload smaller than the network's count is filled up
         the card's number of times for its class (``fills`` overrides it), each fill on its own
         neighbourhood and with its own rules, and the fills' probabilities are averaged; the pose
@@ -251,6 +264,8 @@ class Segmenter:
             smoothing=self.smoothing,
             logit_shift=self.shift.offset(class_id) if self.shift else 0.0,
             end_segment=self.end_segment is not None and self.end_segment.applies(class_id),
+            end_check=self.end_check is not None and self.end_check.applies(class_id),
+            width_step=self.width_step is not None and self.width_step.applies(class_id),
             cap_step=self.cap_step is not None and self.cap_step.applies(class_id),
         )
 

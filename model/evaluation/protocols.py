@@ -29,14 +29,18 @@ PROTOCOL_SEED = 4242
 
 @dataclass(frozen=True)
 class LabelledObject:
-    """One object to send: its class, a cloud in metres (z up, at rest) with labels, and a denser
-    one for the protocols that cut or voxelise the surface (the same cloud for real objects)."""
+    """One object to send: its class, a cloud in metres (z up, at rest) with labels, a denser one
+    for the protocols that cut or voxelise the surface (the same cloud for real objects), and its
+    place in the set it was read from, which seeds the clouds sent for it, so that a bench that
+    sends some of a set's objects sends each the cloud the evaluation does (None: its place in
+    the list it is sent with)."""
 
     class_id: int
     points: np.ndarray
     labels: np.ndarray
     dense: np.ndarray
     dense_labels: np.ndarray
+    number: int | None = None
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,8 @@ def synthetic_objects(split: Split) -> Iterator[LabelledObject]:
     for i in range(len(split)):
         class_id, seed = int(split.class_ids[i]), int(split.seeds[i])
         dense, dense_labels = dense_sample(class_id, seed)
-        yield LabelledObject(class_id, split.points[i].astype(np.float64) * float(split.scales[i]), split.labels[i], dense, dense_labels)
+        metres = split.points[i].astype(np.float64) * float(split.scales[i])
+        yield LabelledObject(class_id, metres, split.labels[i], dense, dense_labels, i)
 
 
 def real_objects(root: Path) -> list[LabelledObject]:
@@ -58,9 +63,9 @@ def real_objects(root: Path) -> list[LabelledObject]:
     from model.data.realdata import UP_AXIS, iter_objects, up_axis
 
     out = []
-    for name, points, labels in iter_objects(root):
+    for i, (name, points, labels) in enumerate(iter_objects(root)):
         metres = up_axis(points, UP_AXIS).astype(np.float64) * 0.005
-        out.append(LabelledObject(resolve_class(name).id, metres, labels, metres, labels))
+        out.append(LabelledObject(resolve_class(name).id, metres, labels, metres, labels, i))
     return out
 
 
@@ -89,7 +94,7 @@ def sent_objects(
     score here is computed from, and what ``bench/`` reads when it looks at objects one by one."""
     index = PROTOCOLS.index(protocol)
     for i, obj in enumerate(tqdm(objects, desc=protocol, unit="object", disable=not progress)):
-        rng = np.random.default_rng([seed, index, i])
+        rng = np.random.default_rng([seed, index, i if obj.number is None else obj.number])
         base, labels = (obj.dense, obj.dense_labels) if protocol in DENSE_PROTOCOLS else (obj.points, obj.labels)
         cloud = client_cloud(protocol, base, labels, rng)
         yield obj, cloud, segmenter.segment(cloud.points, obj.class_id, cloud.orientation, views=views, fills=fills)

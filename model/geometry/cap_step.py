@@ -24,12 +24,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from model.geometry.end_segment import EndSegment, relabel
+from model.geometry.end_segment import relabel
+from model.geometry.profile_step import MIN_POINTS, ProfileStep, slice_medians, step_edge
 
 # ``bench/cap_step.py``'s choice on validation, in the unit sphere's units (radius 1)
 WINDOW = 0.12
 BAND = 0.04
-MIN_POINTS = 3  # points each side of a cut needs for its median radius to count
 
 
 def circle_centre(xy: np.ndarray) -> np.ndarray:
@@ -41,38 +41,24 @@ def circle_centre(xy: np.ndarray) -> np.ndarray:
     return solution[:2] if rank == 3 and np.all(np.isfinite(solution)) else xy.mean(axis=0)
 
 
-def _medians(values: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
-    """The median of each slice ``values[start:stop]``, all in one call: the slices padded with
-    NaN to one width and ``np.nanmedian`` along it, which ignores the padding."""
-    offsets = np.arange(int((stops - starts).max()))
-    index = starts[:, None] + offsets
-    inside = index < stops[:, None]
-    return np.nanmedian(np.where(inside, values[np.minimum(index, len(values) - 1)], np.nan), axis=1)
-
-
 @dataclass(frozen=True)
-class CapStep(EndSegment):
+class CapStep(ProfileStep):
     """The classes (names) whose graspable part's edge is moved to the radius step, and how far
     (``window``) and over what height each side (``band``) the step is looked for. It takes
-    ``EndSegment``'s class list, parsing and card round trip, under its own ``CARD_KEY``."""
+    ``ProfileStep``'s check and card and ``EndSegment``'s parsing, under its own ``CARD_KEY``."""
 
     window: float = WINDOW
     band: float = BAND
     CARD_KEY: ClassVar[str] = "cap_step"
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not (self.window > 0 and self.band > 0):
-            raise ValueError(f"cap step window and band must be positive, got {self.window} and {self.band}")
-
     def apply(self, probabilities: np.ndarray, points: np.ndarray, class_id: int) -> np.ndarray:
         """(N,) graspable probabilities of one cloud's (N, 3) network-frame points (z up, unit
         sphere), the part re-drawn above the cut at the step; unchanged for other classes, where
         nothing or everything is called graspable, and where too few points lie near the cut."""
-        graspable = probabilities > 0.5
-        count = int(graspable.sum())
-        if not self.applies(class_id) or count == 0 or count == len(points):
+        graspable = self.part(probabilities, class_id)
+        if graspable is None:
             return probabilities
+        count = int(graspable.sum())
         points = np.asarray(points, dtype=np.float64)
         along = points[:, 2] - points[:, 2].mean()
         if along[graspable].mean() < 0:  # measure from the end the part is nearer
@@ -82,23 +68,7 @@ class CapStep(EndSegment):
         if near.sum() < 2 * MIN_POINTS:
             return probabilities
         radial = np.linalg.norm(points[:, :2] - circle_centre(points[near, :2]), axis=1)
-        order = np.argsort(along, kind="stable")
-        heights, radii = along[order], radial[order]
-        # every height near the cut is tried, lowest first: a cut at a point's height puts it and
-        # those level with it (a horizontal face under the cap) above, the rest of the band below
-        candidates = np.unique(along[near])
-        starts = np.searchsorted(heights, candidates, "left")
-        lows = np.searchsorted(heights, candidates - self.band, "left")
-        highs = np.searchsorted(heights, candidates + self.band, "right")
-        usable = (starts - lows >= MIN_POINTS) & (highs - starts >= MIN_POINTS)
-        if not usable.any():
+        edge = step_edge(along, radial, cut, self.window, self.band, slice_medians)
+        if edge is None:  # nowhere wider above than below: no step to move to
             return probabilities
-        steps = np.full(len(candidates), -np.inf)
-        steps[usable] = _medians(radii, starts[usable], highs[usable]) - _medians(radii, lows[usable], starts[usable])
-        best = int(np.argmax(steps))  # the first, lowest, of equal steps
-        if not steps[best] > 0:  # nowhere wider above than below: no step to move to
-            return probabilities
-        return relabel(probabilities, along >= candidates[best])
-
-    def as_card(self) -> dict:
-        return {"classes": list(self.classes), "window": self.window, "band": self.band}
+        return relabel(probabilities, along >= edge)

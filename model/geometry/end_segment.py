@@ -34,6 +34,14 @@ def relabel(probabilities: np.ndarray, inside: np.ndarray) -> np.ndarray:
     return out.astype(np.asarray(probabilities).dtype)
 
 
+def from_part_end(points: np.ndarray, graspable: np.ndarray) -> np.ndarray:
+    """Each of the (N, 3) points' place along the cloud's principal (long) axis, signed so that
+    the end the ``graspable`` points are nearer is the low end."""
+    centred = np.asarray(points, dtype=np.float64) - points.mean(axis=0)
+    along = centred @ np.linalg.eigh(np.cov(centred.T))[1][:, -1]
+    return -along if along[graspable].mean() > 0 else along
+
+
 @dataclass(frozen=True)
 class EndSegment:
     """The classes (names) whose graspable part is drawn as one end segment."""
@@ -47,20 +55,23 @@ class EndSegment:
     def applies(self, class_id: int) -> bool:
         return CLASSES[class_id].name in self.classes
 
+    def part(self, probabilities: np.ndarray, class_id: int) -> np.ndarray | None:
+        """The points called graspable, where the rule has a part to re-draw: None for other
+        classes and where nothing or everything is called graspable (no end to find)."""
+        graspable = probabilities > 0.5
+        if not self.applies(class_id) or not graspable.any() or graspable.all():
+            return None
+        return graspable
+
     def apply(self, probabilities: np.ndarray, points: np.ndarray, class_id: int) -> np.ndarray:
         """(N,) graspable probabilities of one cloud's (N, 3) points, the part re-drawn as its end
         segment; unchanged for other classes and where nothing is called graspable."""
-        graspable = probabilities > 0.5
-        count = int(graspable.sum())
-        if not self.applies(class_id) or count == 0 or count == len(points):
+        graspable = self.part(probabilities, class_id)
+        if graspable is None:
             return probabilities
-        centred = np.asarray(points, dtype=np.float64) - points.mean(axis=0)
-        axis = np.linalg.eigh(np.cov(centred.T))[1][:, -1]
-        along = centred @ axis
-        if along[graspable].mean() > 0:  # measure from the end the part is nearer
-            along = -along
-        cut = np.partition(along, count - 1)[count - 1]
-        return relabel(probabilities, along <= cut)
+        along = from_part_end(points, graspable)
+        count = int(graspable.sum())
+        return relabel(probabilities, along <= np.partition(along, count - 1)[count - 1])
 
     def as_card(self) -> dict[str, list[str]]:
         return {"classes": list(self.classes)}

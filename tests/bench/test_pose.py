@@ -37,20 +37,6 @@ def test_a_class_keeps_the_one_weight_unless_its_own_beats_it_by_the_margin():
     assert chosen == {"knife": 0.0, "mug": 300.0}
 
 
-def test_a_forward_pass_seen_before_is_answered_from_memory():
-    pose = load_bench("pose")
-    calls = []
-
-    def network(points, class_ids, neighbours):
-        calls.append(1)
-        return points.sum() + class_ids.sum() + neighbours.sum()
-
-    memo = pose.MemoForward(network)
-    a = (torch.ones(1, 3, 4), torch.zeros(1, dtype=torch.int64), torch.zeros(1, 4, 2, dtype=torch.int64))
-    b = (torch.zeros(1, 3, 4), *a[1:])
-    assert memo(*a) == memo(*a) == 12 and memo(*b) == 0 and len(calls) == 2
-
-
 def test_the_body_axis_runs_score_each_object_with_and_without_it(tmp_path):
     """Each object once with the principal axes and once per neighbour count with the body axis,
     its ratio beside it, so the section can pick between the runs at any largest ratio."""

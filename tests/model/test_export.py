@@ -117,6 +117,38 @@ def test_cap_step_classes_are_recorded_with_window_and_band_and_none_removes_the
     assert "class names such as bottle" in capsys.readouterr().err
 
 
+def test_end_check_classes_are_recorded_with_margin_and_tail_and_none_removes_them(random_weights, tmp_path, capsys):
+    from model.geometry.end_check import MARGIN, TAIL
+
+    checked, kept, cleared = tmp_path / "checked.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
+    main([str(random_weights), "--out", str(checked), "--version", "9.9.9", "--end-check", "knife"])
+    rule = json.loads(checked.with_suffix(".json").read_text())["postprocess"]["end_check"]
+    assert (rule["classes"], rule["margin"], rule["tail"]) == (["knife"], MARGIN, TAIL)
+    main([str(checked), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
+    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["end_check"]["classes"] == ["knife"]
+    main([str(checked), "--out", str(cleared), "--version", "9.9.11", "--end-check", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["end_check"]["classes"] == []
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--end-check", "spoon"])
+    assert "class names such as knife" in capsys.readouterr().err
+
+
+def test_width_step_classes_are_recorded_with_window_and_band_and_none_removes_them(random_weights, tmp_path, capsys):
+    from model.geometry.width_step import BAND, WINDOW
+
+    stepped, kept, cleared = tmp_path / "stepped.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
+    main([str(random_weights), "--out", str(stepped), "--version", "9.9.9", "--width-step", "knife"])
+    rule = json.loads(stepped.with_suffix(".json").read_text())["postprocess"]["width_step"]
+    assert (rule["classes"], rule["window"], rule["band"]) == (["knife"], WINDOW, BAND)
+    main([str(stepped), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
+    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["width_step"]["classes"] == ["knife"]
+    main([str(stepped), "--out", str(cleared), "--version", "9.9.11", "--width-step", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["width_step"]["classes"] == []
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--width-step", "spoon"])
+    assert "class names such as knife" in capsys.readouterr().err
+
+
 def test_end_segment_classes_are_recorded_in_the_card_and_none_removes_them(random_weights, tmp_path, capsys):
     ended, cleared = tmp_path / "ended.pt", tmp_path / "cleared.pt"
     main([str(random_weights), "--out", str(ended), "--version", "9.9.9", "--end-segment", "knife"])

@@ -246,6 +246,62 @@ def test_the_cards_cap_step_comes_last_in_the_network_frame_and_only_for_its_cla
     np.testing.assert_allclose(mug.probability, without.segment(points, 4).probability, atol=1e-6)
 
 
+def test_the_cards_end_check_comes_after_the_end_segment_and_only_for_its_classes(shipped):
+    from model.data.generate import sample_shape
+    from model.geometry.end_check import EndCheck
+    from model.geometry.normalize import normalize_points, to_network_frame
+
+    knife = sample_shape(3, 2)
+    points = knife.points.astype(np.float64) * knife.scale + knife.centre  # in metres, as a client sends it
+    card = shipped.card.as_dict()
+    # the end segment before it, and no width step after it, which would move the edge it draws
+    rules = {k: v for k, v in card.get("postprocess", {}).items() if k not in ("end_check", "width_step")}
+    assert "end_segment" in rules
+    without = Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": rules}))
+    raw = without.segment(points, 3)
+
+    def served_with(rule: EndCheck) -> Segmenter:
+        return Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": {**rules, "end_check": rule.as_card()}}))
+
+    # margin and ratio 1: any surplus of points decides alone, and on this knife it points at the
+    # blade's end (the test shows where the rule runs; bench/end_rules.py which settings pay)
+    rule = EndCheck(("knife",), margin=1.0, tail=0.1, ratio=1.0)
+    answer = served_with(rule).segment(points, 3)
+    assert answer.end_check and not raw.end_check
+    framed = to_network_frame(normalize_points(points, np.float64)[0])  # 2,048 points: sent as they are
+    np.testing.assert_array_equal(answer.labels, rule.apply(raw.probability, framed, 3) > 0.5)
+    assert (answer.labels != raw.labels).any() and answer.labels.sum() == raw.labels.sum()
+    # the default margin: the network is sure of this generated knife's end, which stays
+    np.testing.assert_array_equal(served_with(EndCheck(("knife",))).segment(points, 3).labels, raw.labels)
+    scissors = served_with(rule).segment(points, 5)  # the same cloud sent as scissors: no rule
+    assert not scissors.end_check
+    np.testing.assert_allclose(scissors.probability, without.segment(points, 5).probability, atol=1e-6)
+
+
+def test_the_cards_width_step_comes_after_the_end_check_and_only_for_its_classes(shipped):
+    from model.data.generate import sample_shape
+    from model.geometry.end_check import EndCheck
+    from model.geometry.normalize import normalize_points, to_network_frame
+    from model.geometry.width_step import WidthStep
+
+    knife = sample_shape(3, 2)
+    points = knife.points.astype(np.float64) * knife.scale + knife.centre
+    card = shipped.card.as_dict()
+    check = EndCheck(("knife",), margin=1.0, tail=0.1, ratio=1.0)  # it moves this knife's part (the end check's test)
+    rules = {k: v for k, v in card.get("postprocess", {}).items() if k != "width_step"} | {"end_check": check.as_card()}
+    without = Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": rules}))
+    rule = WidthStep(("knife",))
+    served = Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": {**rules, "width_step": rule.as_card()}}))
+    raw, answer = without.segment(points, 3), served.segment(points, 3)
+    assert answer.width_step and not raw.width_step
+    framed = to_network_frame(normalize_points(points, np.float64)[0])  # 2,048 points: sent as they are
+    np.testing.assert_array_equal(answer.labels, rule.apply(raw.probability, framed, 3) > 0.5)
+    assert (answer.labels != raw.labels).any()  # the edge moves at the end the check chose
+    scissors = served.segment(points, 5)  # the same cloud sent as scissors: no rule
+    assert not scissors.width_step
+    np.testing.assert_allclose(scissors.probability, without.segment(points, 5).probability, atol=1e-6)
+
+
 def test_the_cards_end_segment_comes_after_the_smoothing_and_only_for_its_classes(shipped, knife):
     from model.geometry.end_segment import EndSegment
 

@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -56,6 +58,17 @@ def test_views_reach_the_served_path(segmenter):
 def test_the_served_path_ignores_units_translation_and_yaw(segmenter):
     same, total, worst = protocols.frame_invariance(segmenter, _objects(("bottle", "scissors")), turns=2)
     assert (same, total, worst) == (4, 4, 1.0)
+
+
+def test_an_object_sent_from_a_subset_gets_the_cloud_it_gets_in_the_whole_set(segmenter):
+    """A bench that sends one class's objects sends each the cloud the evaluation sends it."""
+    objects = [replace(obj, number=i) for i, obj in enumerate(_objects(("mug", "knife")))]
+    whole = [cloud for _, cloud, _ in protocols.sent_objects(segmenter, objects, "single_view", progress=False)]
+    alone = [cloud for _, cloud, _ in protocols.sent_objects(segmenter, objects[1:], "single_view", progress=False)]
+    np.testing.assert_array_equal(alone[0].points, whole[1].points)
+    unnumbered = [replace(obj, number=None) for obj in objects[1:]]  # its place in the list sent instead
+    first = next(protocols.sent_objects(segmenter, unnumbered, "single_view", progress=False))[1]
+    assert first.points.shape != whole[1].points.shape or not np.array_equal(first.points, whole[1].points)
 
 
 def test_sent_objects_sends_the_same_cloud_for_the_same_seed(segmenter):

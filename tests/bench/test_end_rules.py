@@ -1,0 +1,48 @@
+"""bench/end_rules.py is a script that nothing else calls: this keeps its choice and its scoring
+from breaking unseen."""
+
+import itertools
+
+import numpy as np
+
+from model.evaluation.protocols import LabelledObject
+from model.geometry.end_check import EndCheck
+from model.geometry.width_step import WidthStep
+from model.inference import Segmenter
+from tests.bench import load_bench
+
+
+def test_the_setting_with_the_largest_gain_over_the_classes_that_take_it_is_suggested():
+    bench = load_bench("end_rules")
+    gains = {
+        (0.25, 0.1): {"knife": [0.1, 1.0]},  # validation +0.1, real +1.0
+        (0.5, 0.1): {"knife": [0.0, 2.0]},
+        (1.0, 0.1): {"knife": [-0.1, 4.0]},  # the largest sum, but validation loses
+    }
+    assert bench.suggested(gains) == ((0.5, 0.1), ["knife"])
+    assert bench.suggested({(0.5, 0.1): {"knife": [0.1]}})[1] == []  # validation alone, under the margin
+    assert bench.suggested({(0.5, 0.1): {"knife": [0.3]}})[1] == ["knife"]  # no real objects: validation decides
+
+
+def test_scores_with_serves_the_rule_it_is_given_and_none_after(random_weights):
+    bench = load_bench("end_rules")
+    segmenter = Segmenter.from_file(random_weights)
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(600, 3)) * [0.1, 0.02, 0.005]
+    labels = (points[:, 0] < -0.05).astype(np.uint8)
+    objects = [LabelledObject(3, points, labels, points, labels)]
+    for rule in (EndCheck(("knife",)), WidthStep(("knife",))):
+        with_rule = bench.scores_with(segmenter, objects, rule, rule.CARD_KEY)
+        assert getattr(segmenter, rule.CARD_KEY) == rule and set(with_rule) == {"tabletop", "single_view", "sparse", "voxel", "any_pose"}
+        assert all(0 <= r.scores.per_class["knife"] <= 100 for r in with_rule.values())
+        bench.scores_with(segmenter, objects, None, rule.CARD_KEY)
+        assert getattr(segmenter, rule.CARD_KEY) is None
+
+
+def test_every_grid_names_its_rules_settings():
+    bench = load_bench("end_rules")
+    for name, grid in bench.GRIDS.items():
+        assert grid.rule.CARD_KEY == name
+        for value in itertools.product(*grid.values):  # each setting builds a valid rule
+            rule = grid.rule(("knife",), *value)
+            assert tuple(getattr(rule, field) for field in grid.settings) == value
