@@ -6,9 +6,11 @@ import re
 from pathlib import Path
 
 from model.geometry.cap_step import CapStep
+from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
 from model.geometry.pose import BodyAxisRule, parse_class_weights
 from model.geometry.resample import Fills
+from model.geometry.width_step import WidthStep
 from model.threshold import LogitShift
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -31,6 +33,14 @@ def test_make_export_serves_the_shipped_logit_shift():
 
 def test_make_export_serves_the_shipped_end_segment():
     assert EndSegment.parse(makefile_default("END_SEGMENT")) == EndSegment.from_card(CARD)
+
+
+def test_make_export_serves_the_shipped_end_check_with_its_margin_tail_and_ratio():
+    assert EndCheck.parse(makefile_default("END_CHECK")) == EndCheck.from_card(CARD)
+
+
+def test_make_export_serves_the_shipped_width_step_with_its_window_and_band():
+    assert WidthStep.parse(makefile_default("WIDTH_STEP")) == WidthStep.from_card(CARD)
 
 
 def test_make_export_serves_the_shipped_cap_step_with_its_window_and_band():
