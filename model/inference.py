@@ -146,8 +146,7 @@ class Segmenter:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
         class's logit shift, then the smoothing along its (N, k) mesh neighbours, then the end
         segment, the end check, the width step and the cap step along its (N, 3) network-frame
-        points. One place, so that what
-        ``bench/`` scores is what a request gets."""
+        points. One place, so that what ``bench/`` scores is what a request gets."""
         out = probabilities
         if self.shift is not None:
             out = self.shift.apply(out, class_id)

@@ -1,17 +1,17 @@
 """A class's end segment moved to the other end where the network is unsure and that end is blunter.
 
 Why: on a coarse or sparse knife the two ends look alike to the network, and it puts the handle
-on the blade's end on about one real knife in ten (``docs/end_check.md``). Where it is wrong it
-is mostly unsure: its graspable probability over the last ``tail`` of the length at its end is
-not much higher than at the other end. The knife's own shape then tells the ends apart: a blade
-narrows to its tip and is thin, a handle ends blunt, so the handle's last stretch of the length
-holds more of the cloud's points, whether they were sampled from a surface or are the centres of
-a voxel map. The rule keeps the network's end where it is sure by ``margin`` or more, or where
-the other end holds no more than ``ratio`` times as many points (a coarse voxel map's ends differ
-by a few cells either way); otherwise it draws the part (as many points as the network called
-graspable) from the other end. Which classes take it, and its margin, are chosen by
-``bench/end_rules.py`` and recorded in the weights card (``postprocess.end_check``); weights
-whose card names none are served without it.
+on the blade's end of some real knives (``docs/results.md``, end accuracy). Where it is wrong
+it is mostly unsure: its graspable probability over the last ``tail`` of the length at its end
+is not much higher than at the other end. The knife's own shape then tells the ends apart: a
+blade narrows to its tip and is thin, a handle ends blunt, so the handle's last stretch of the
+length holds more of the cloud's points, whether they were sampled from a surface or are the
+centres of a voxel map. The rule keeps the network's end where it is sure by ``margin`` or
+more, or where the other end holds no more than ``ratio`` times as many points (a coarse voxel
+map's ends differ by a few cells either way); otherwise it draws the part (as many points as
+the network called graspable) from the other end. Which classes take it, and its margin, tail
+and ratio, are chosen by ``bench/end_rules.py`` (``docs/end_check.md``) and recorded in the
+weights card (``postprocess.end_check``); weights whose card names none are served without it.
 
 Like the end segment it reads distances and the principal axis only, so the labels do not
 depend on the units, offset or yaw the cloud was sent in.
@@ -55,9 +55,9 @@ class EndCheck(EndSegment):
 
     def apply(self, probabilities: np.ndarray, points: np.ndarray, class_id: int) -> np.ndarray:
         """(N,) graspable probabilities of one cloud's (N, 3) points, the part drawn from the other
-        end where the network is unsure of its own and the other end holds ``ratio`` times as many
-        points or more; unchanged
-        otherwise, for other classes and where nothing or everything is called graspable."""
+        end where the network is unsure of its own and the other end holds more than ``ratio``
+        times as many points; unchanged otherwise, for other classes and where nothing or
+        everything is called graspable."""
         graspable = self.part(probabilities, class_id)
         if graspable is None:
             return probabilities
