@@ -64,7 +64,8 @@ class SegmentResponse(BaseModel):
     orientation: Literal["up", "any"] = Field(description="the orientation the request declared")
     up: list[float] = Field(
         description="the up direction the labels were computed for, a unit vector in the upload's frame: "
-        "[0, 0, 1] for orientation=up, the one found for orientation=any"
+        "[0, 0, 1] for orientation=up (for a class the weights lay flat, such as a knife sent standing on its edge, "
+        "the thinnest axis it was laid on), the one found for orientation=any"
     )
     views: int = Field(1, description="test-time views averaged into the labels (1: the network's frame alone)")
     fills: int = Field(

@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import Graph, Method
-from model.geometry.pose import BodyAxisRule, check_class_weights
+from model.geometry.pose import BodyAxisRule, LieFlatRule, check_class_weights
 from model.geometry.resample import Fills, Upsample
 from model.threshold import LogitShift
 
@@ -47,8 +47,25 @@ class BodyAxisCard(BaseModel):
         return value
 
 
+class LieFlatCard(BaseModel):
+    """The classes laid flat when sent z-up standing on an edge (``model.geometry.pose.LieFlatRule``)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    classes: list[str]
+    min_tilt_deg: float = Field(ge=0, le=90)
+    max_ratio: float = Field(gt=0, le=1)
+
+    @field_validator("classes")
+    @classmethod
+    def _known_classes(cls, value: list[str]) -> list[str]:
+        LieFlatRule(frozenset(value))  # raises, naming the unknown classes
+        return value
+
+
 class PoseCard(BaseModel):
-    """The up-axis prior for ``orientation=any`` (``model.geometry.pose``)."""
+    """The up-axis prior for ``orientation=any``, and the classes laid flat when sent z-up
+    standing on an edge (``model.geometry.pose``)."""
 
     model_config = ConfigDict(extra="allow")
 
@@ -58,6 +75,7 @@ class PoseCard(BaseModel):
     # class name -> that class's own weight (0: the prior alone), where bench/pose.py chose one
     class_likelihood_weight: dict[str, float] | None = None
     body_axis: BodyAxisCard | None = None
+    lie_flat: LieFlatCard | None = None
     # how far past graspable_share_range a candidate still counts as inside (model.geometry.pose)
     graspable_share_slack: float = Field(0.0, ge=0, lt=1)
 

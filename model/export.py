@@ -25,7 +25,15 @@ from model.geometry.cap_step import CapStep
 from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
-from model.geometry.pose import LIKELIHOOD_WEIGHT, SHARE_SLACK, BodyAxisRule, check_share_slack, parse_class_weights, up_rank_counts
+from model.geometry.pose import (
+    LIKELIHOOD_WEIGHT,
+    SHARE_SLACK,
+    BodyAxisRule,
+    LieFlatRule,
+    check_share_slack,
+    parse_class_weights,
+    up_rank_counts,
+)
 from model.geometry.resample import MAX_FILLS, UPSAMPLE_METHODS, Fills
 from model.geometry.smoothing import SERVED_SMOOTHING, MeshSmoothing
 from model.geometry.width_step import WidthStep
@@ -200,6 +208,14 @@ def _with_body_axis(pose: dict, rule: BodyAxisRule) -> dict:
     return out
 
 
+def _with_lie_flat(pose: dict, rule: LieFlatRule) -> dict:
+    """The card's pose prior with its lie-flat classes replaced (removed when it names none)."""
+    out = {key: value for key, value in pose.items() if key != "lie_flat"}
+    if rule.classes:
+        out["lie_flat"] = {**rule.as_card(), "source": "model.geometry.pose.LieFlatRule; chosen by bench/lie_flat.py"}
+    return out
+
+
 def _with_fills(fields: dict, rule: Fills) -> dict:
     """The card's fields with their per-class fills replaced (removed when the rule names none)."""
     out = {key: value for key, value in fields.items() if key != "fills"}
@@ -227,6 +243,7 @@ def rescript(
     cap_step: CapStep | None = None,
     end_check: EndCheck | None = None,
     width_step: WidthStep | None = None,
+    lie_flat: LieFlatRule | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
@@ -235,7 +252,8 @@ def rescript(
     segment classes (``end_segment``, none when empty), end-check classes (``end_check``, none
     when empty), width-step classes (``width_step``, none when empty), cap-step classes
     (``cap_step``, none when empty), upsampling (``upsample``), per-class up-axis weights
-    (``pose_weights``, none when empty), body-axis classes (``body_axis``), graspable-share slack
+    (``pose_weights``, none when empty), body-axis classes (``body_axis``), lie-flat classes
+    (``lie_flat``, none when empty), graspable-share slack
     (``share_slack``) or per-class fills (``fills``, one for every class when empty), not to
     what it learnt. None keeps what the card holds."""
     network, old = load_torchscript(weights)
@@ -252,7 +270,7 @@ def rescript(
         fields["upsample"] = upsample
     if fills is not None:
         fields = _with_fills(fields, fills)
-    if (pose_weights, body_axis, share_slack) != (None, None, None):
+    if (pose_weights, body_axis, share_slack, lie_flat) != (None, None, None, None):
         if "pose" not in fields:
             raise SystemExit(f"{weights}: the card has no pose prior to change; export the checkpoint with --data instead")
         pose = fields["pose"]
@@ -260,6 +278,8 @@ def rescript(
             pose = _with_pose_weights(pose, pose_weights)
         if body_axis is not None:
             pose = _with_body_axis(pose, body_axis)
+        if lie_flat is not None:
+            pose = _with_lie_flat(pose, lie_flat)
         if share_slack is not None:
             pose = {**pose, "graspable_share_slack": share_slack}
         fields["pose"] = pose
@@ -366,6 +386,13 @@ def main(argv: list[str] | None = None) -> None:
         "for exported weights",
     )
     parser.add_argument(
+        "--lie-flat",
+        default=None,
+        help="classes that rest on their flat side, laid flat before the network when sent z-up standing on an edge, "
+        "NAME,... such as knife (chosen with bench/lie_flat.py, docs/lie_flat.md); 'none' for no class; default: none "
+        "for a checkpoint, the card's for exported weights",
+    )
+    parser.add_argument(
         "--share-slack",
         type=float,
         default=None,
@@ -387,6 +414,7 @@ def main(argv: list[str] | None = None) -> None:
         except ValueError as exc:
             parser.error(f"--share-slack {args.share_slack}: {exc}")
     body_axis = _option(parser, "--body-axis", args.body_axis, BodyAxisRule.parse, "give class names such as mug, or none")
+    lie_flat = _option(parser, "--lie-flat", args.lie_flat, LieFlatRule.parse, "give class names such as knife, or none")
     pose_weights = _option(
         parser, "--pose-weights", args.pose_weights, parse_class_weights, "give NAME=WEIGHT pairs such as knife=0, or none"
     )
@@ -415,6 +443,7 @@ def main(argv: list[str] | None = None) -> None:
             cap,
             check,
             width,
+            lie_flat,
         )
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
@@ -441,9 +470,12 @@ def main(argv: list[str] | None = None) -> None:
         },
         "upsample": args.upsample or TRAINING_UPSAMPLE,
         "dataset_seed": config["dataset_seed"],
-        "pose": _with_body_axis(
-            _with_pose_weights(pose_prior(args.data, config["dataset_seed"], args.share_slack), pose_weights or {}),
-            body_axis or BodyAxisRule(frozenset()),
+        "pose": _with_lie_flat(
+            _with_body_axis(
+                _with_pose_weights(pose_prior(args.data, config["dataset_seed"], args.share_slack), pose_weights or {}),
+                body_axis or BodyAxisRule(frozenset()),
+            ),
+            lie_flat or LieFlatRule(frozenset()),
         ),
     }
     if smoothing is not None:

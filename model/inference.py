@@ -187,7 +187,8 @@ class Segmenter:
 
     @torch.inference_mode()
     def segment(self, points: np.ndarray, class_id: int, orientation: str = "up", views: int = 1, fills: int | None = None) -> Segmentation:
-        """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract);
+        """Labels for every point. ``orientation="up"``: the cloud is z-up (the contract; a
+        class the card lays flat is turned onto its flat side where it stands on an edge);
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses on
         one shared neighbourhood, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), a forward pass each. The
@@ -205,8 +206,13 @@ class Segmenter:
         sampled, unit = clouds[0]
         cls = np.array([class_id])
         if orientation == "up":
-            framed = [to_network_frame(u) for _, u in clouds]
-            frames, ups, chosen = apply_views(framed[0], maps), np.array([[0.0, 0.0, 1.0]]), 0
+            # a class that rests flat, sent standing on an edge, is laid flat first (the card's
+            # pose.lie_flat), every fill by the first one's axis
+            flat = None if self.up_prior.lie_flat is None else self.up_prior.lie_flat.up(unit, class_id)
+            turn = np.eye(3) if flat is None else rotation_to_z(flat)
+            framed = [to_network_frame(u @ turn.T) for _, u in clouds]
+            ups, chosen = np.array([[0.0, 0.0, 1.0] if flat is None else flat]), 0
+            frames = apply_views(framed[0], maps)
         else:
             frames, ups = candidate_frames(unit, self.up_prior.candidates(unit, class_id))
         t1 = time.perf_counter()

@@ -43,6 +43,13 @@ BODY_AXIS_MAX_RATIO = 0.75
 # range is the least and greatest of 140 training objects, and an unseen headband or handle falls
 # just outside it often enough. Chosen on validation and the real objects (bench/pose.py).
 SHARE_SLACK = 0.2
+# A class that rests on its flat side (a knife) is trained with its thinnest axis up, and the
+# network reads one standing on its edge, sent z-up, as it never saw it. Such a cloud is laid
+# flat first where its thinnest axis is clearly that (its variance at most LIE_FLAT_MAX_RATIO of
+# the next axis's) and at least LIE_FLAT_MIN_TILT_DEG from the up it was sent with. Chosen on
+# validation and the real knives (bench/lie_flat.py).
+LIE_FLAT_MIN_TILT_DEG = 45.0
+LIE_FLAT_MAX_RATIO = 0.3
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,56 @@ class BodyAxisRule:
 
 
 @dataclass(frozen=True)
+class LieFlatRule:
+    """The classes laid flat before the network when sent z-up standing on an edge, how far
+    (``min_tilt_deg``) their thinnest axis must be from the up sent, and how clearly thinnest
+    (``max_ratio`` of variances) it must be; the card's ``pose.lie_flat``, export's
+    ``--lie-flat``."""
+
+    classes: frozenset[str]
+    min_tilt_deg: float = LIE_FLAT_MIN_TILT_DEG
+    max_ratio: float = LIE_FLAT_MAX_RATIO
+
+    def __post_init__(self) -> None:
+        require_class_names(self.classes, "lie-flat")
+        if not (0.0 <= self.min_tilt_deg <= 90.0 and 0.0 < self.max_ratio <= 1.0):
+            raise ValueError(
+                f"lie-flat min_tilt_deg must be in [0, 90] and max_ratio in (0, 1], got {self.min_tilt_deg} and {self.max_ratio}"
+            )
+
+    @classmethod
+    def parse(cls, text: str) -> LieFlatRule:
+        """``knife`` or ``knife,scissors`` (names or ids), as export's ``--lie-flat`` takes it,
+        with the chosen tilt and ratio; an empty text names no class. ValueError names what is
+        wrong."""
+        return cls(frozenset(parse_class_names(text)))
+
+    @classmethod
+    def from_card(cls, section: Mapping | None) -> LieFlatRule | None:
+        """The card's ``pose.lie_flat``, or None where it names no class."""
+        if not section or not section.get("classes"):
+            return None
+        return cls(frozenset(section["classes"]), float(section["min_tilt_deg"]), float(section["max_ratio"]))
+
+    def as_card(self) -> dict:
+        return {"classes": sorted(self.classes), "min_tilt_deg": self.min_tilt_deg, "max_ratio": self.max_ratio}
+
+    def up(self, unit: np.ndarray, class_id: int) -> np.ndarray | None:
+        """The up a z-up cloud of a class this rule names is served with, when it stands on an
+        edge: its thinnest principal axis, signed towards the sent +z (a yaw leaves that sign
+        as it is); None where the rule keeps the sent up."""
+        if CLASSES[class_id].name not in self.classes:
+            return None
+        q = np.asarray(unit, dtype=np.float64)
+        q = q - q.mean(axis=0)
+        values, vectors = np.linalg.eigh(q.T @ q)
+        thin = vectors[:, 0]
+        if values[0] > self.max_ratio * values[1] or abs(thin[2]) > np.cos(np.radians(self.min_tilt_deg)):
+            return None
+        return thin if thin[2] >= 0 else -thin
+
+
+@dataclass(frozen=True)
 class UpPrior:
     """What the training split says about a class's pose and parts: (classes, 3) up-axis counts
     by principal axis, and (classes, 2) least and greatest graspable share (None: not known)."""
@@ -100,6 +157,8 @@ class UpPrior:
     class_weights: Mapping[str, float] = field(default_factory=dict)
     # the classes whose up axis is their body's axis of revolution (None: no class)
     body_axis: BodyAxisRule | None = None
+    # the classes laid flat when sent z-up standing on an edge (None: no class)
+    lie_flat: LieFlatRule | None = None
     # how far past share_range a candidate still counts as inside (SHARE_SLACK; 0: the range itself)
     share_slack: float = 0.0
 
@@ -122,6 +181,7 @@ class UpPrior:
             weight=float(pose.get("likelihood_weight", LIKELIHOOD_WEIGHT)),
             class_weights={name: float(w) for name, w in (pose.get("class_likelihood_weight") or {}).items()},
             body_axis=BodyAxisRule.from_card(pose.get("body_axis")),
+            lie_flat=LieFlatRule.from_card(pose.get("lie_flat")),
             share_slack=float(pose.get("graspable_share_slack", 0.0)),
         )
 

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from model.export import example_inputs, export, main, training_lineage
-from model.geometry.pose import BODY_AXIS_MAX_RATIO, BodyAxisRule
+from model.geometry.pose import BODY_AXIS_MAX_RATIO, LIE_FLAT_MAX_RATIO, BodyAxisRule, LieFlatRule
 from model.inference import Segmenter
 from model.network.dgcnn import DGCNNPartSeg
 from model.weights import WeightsError, load_torchscript
@@ -230,6 +230,20 @@ def test_body_axis_classes_are_recorded_in_the_pose_prior_and_none_removes_them(
     with pytest.raises(SystemExit):
         main([str(posed), "--out", str(tmp_path / "bad.pt"), "--body-axis", "cup"])
     assert "class names such as mug" in capsys.readouterr().err
+
+
+def test_lie_flat_classes_are_recorded_in_the_pose_prior_and_none_removes_them(posed, tmp_path, capsys):
+    pose, flat, cleared = POSE, tmp_path / "flat.pt", tmp_path / "cleared.pt"
+    main([str(posed), "--out", str(flat), "--version", "9.9.9", "--lie-flat", "knife"])
+    section = json.loads(flat.with_suffix(".json").read_text())["pose"]["lie_flat"]
+    assert section["classes"] == ["knife"] and section["max_ratio"] == LIE_FLAT_MAX_RATIO
+    assert Segmenter.from_file(flat).up_prior.lie_flat == LieFlatRule(frozenset({"knife"}))
+    main([str(flat), "--out", str(cleared), "--version", "9.9.10", "--lie-flat", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["pose"] == pose
+    assert Segmenter.from_file(cleared).up_prior.lie_flat is None
+    with pytest.raises(SystemExit):
+        main([str(posed), "--out", str(tmp_path / "bad.pt"), "--lie-flat", "spoon"])
+    assert "class names such as knife" in capsys.readouterr().err
 
 
 def test_the_share_slack_is_recorded_in_the_pose_prior_and_kept_when_not_given(posed, tmp_path, capsys):

@@ -5,6 +5,7 @@ from scipy.spatial.transform import Rotation
 from model.geometry.normalize import to_network_frame
 from model.geometry.pose import (
     BodyAxisRule,
+    LieFlatRule,
     UpPrior,
     body_axis,
     candidate_frames,
@@ -162,3 +163,37 @@ def test_the_share_slack_widens_the_training_range_at_both_ends_and_bad_ones_are
     for bad in (-0.1, 1.0):
         with pytest.raises(ValueError, match="slack"):
             UpPrior(np.zeros((6, 3)), share_slack=bad)
+
+
+def _blade(rng, n=1500, size=(1.0, 0.2, 0.02)):
+    """A flat slab lying on its side: long along x, wide along y, thin along z."""
+    return rng.uniform(-0.5, 0.5, (n, 3)) * np.array(size)
+
+
+def test_a_flat_class_standing_on_its_edge_is_laid_flat_and_one_lying_flat_is_not(rng):
+    rule, knife = LieFlatRule(frozenset({"knife"})), 3
+    flat = _blade(rng)
+    assert rule.up(flat, knife) is None
+    on_edge = flat @ Rotation.from_euler("x", 90, degrees=True).as_matrix().T
+    up = rule.up(on_edge, knife)
+    assert up is not None and abs(up[1]) > 0.99 and up[2] >= 0  # the slab's thin axis, now along y
+    tilted = flat @ Rotation.from_euler("x", 30, degrees=True).as_matrix().T  # under the least tilt of 45
+    assert rule.up(tilted, knife) is None
+    assert rule.up(on_edge, 5) is None  # scissors: the rule does not name them
+    rod = _blade(rng, size=(1.0, 0.05, 0.04)) @ Rotation.from_euler("x", 90, degrees=True).as_matrix().T
+    assert rule.up(rod, knife) is None  # thickness and width alike: no flat side to lay it on
+    yaw = Rotation.from_euler("z", 37, degrees=True).as_matrix()
+    np.testing.assert_allclose(rule.up(on_edge @ yaw.T, knife), yaw @ up, atol=1e-9)  # turns with the cloud
+
+
+def test_lie_flat_rules_are_read_from_text_and_cards_and_bad_ones_are_refused():
+    rule = LieFlatRule.parse("knife, 5")
+    assert rule.classes == {"knife", "scissors"} and LieFlatRule.parse("").classes == frozenset()
+    assert LieFlatRule.from_card(rule.as_card()) == rule
+    assert LieFlatRule.from_card(None) is None and LieFlatRule.from_card({"classes": []}) is None
+    with pytest.raises(ValueError, match="unknown class"):
+        LieFlatRule.parse("spoon")
+    with pytest.raises(ValueError, match="min_tilt_deg"):
+        LieFlatRule(frozenset({"knife"}), min_tilt_deg=100.0)
+    with pytest.raises(ValueError, match="max_ratio"):
+        LieFlatRule(frozenset({"knife"}), max_ratio=0.0)
