@@ -7,7 +7,7 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 # the version the exported card records: set it for a new release (make export VERSION=1.4.0)
-VERSION ?= 1.10.0
+VERSION ?= 1.11.0
 # the post-processing the card serves after the network, chosen on validation by bench/postprocess.py
 # (docs/model.md): a checkpoint's export records none unless told; tests/test_release.py holds
 # these to the shipped card
@@ -26,6 +26,9 @@ CAP_STEP ?= bottle
 POSE_WEIGHTS ?= eyeglasses=10,headphones=1000,knife=0
 # the classes whose up axis, for orientation=any, is their body's axis of revolution (bench/pose.py)
 BODY_AXIS ?= mug
+# the classes laid flat when sent z-up standing on an edge (bench/lie_flat.py); the tilt and ratio
+# are model.geometry.pose's
+LIE_FLAT ?= knife
 # how far past the training range of graspable shares an up candidate still counts as inside
 SHARE_SLACK ?= 0.2
 # per class, the fills of an upload smaller than the network's count averaged (bench/fills.py)
@@ -85,7 +88,7 @@ export: dataset  ## $(RUN)'s best epoch to weights/graspseg_dgcnn.pt and its car
 	$(BIN)/graspseg-export $(RUN)/best.pt --out weights/graspseg_dgcnn.pt --version $(VERSION) --graph $(GRAPH) \
 		--logit-shift $(SHIFT) --end-segment $(END_SEGMENT) --end-check $(END_CHECK) \
 		--width-step $(WIDTH_STEP) --cap-step $(CAP_STEP) --pose-weights $(POSE_WEIGHTS) \
-		--body-axis $(BODY_AXIS) --share-slack $(SHARE_SLACK) --fills $(FILLS)
+		--body-axis $(BODY_AXIS) --lie-flat $(LIE_FLAT) --share-slack $(SHARE_SLACK) --fills $(FILLS)
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --protocols all --write-card
 
 evaluate: install  ## the served weights on the test sets (cached by sha256)

@@ -8,7 +8,7 @@ from pathlib import Path
 from model.geometry.cap_step import CapStep
 from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
-from model.geometry.pose import BodyAxisRule, parse_class_weights
+from model.geometry.pose import BodyAxisRule, LieFlatRule, parse_class_weights
 from model.geometry.resample import Fills
 from model.geometry.width_step import WidthStep
 from model.threshold import LogitShift
@@ -53,6 +53,10 @@ def test_make_export_serves_the_shipped_up_axis_weights():
 
 def test_make_export_serves_the_shipped_body_axis_classes():
     assert BodyAxisRule.parse(makefile_default("BODY_AXIS")) == BodyAxisRule.from_card(CARD["pose"].get("body_axis"))
+
+
+def test_make_export_serves_the_shipped_lie_flat_classes():
+    assert LieFlatRule.parse(makefile_default("LIE_FLAT")) == LieFlatRule.from_card(CARD["pose"].get("lie_flat"))
 
 
 def test_make_export_serves_the_shipped_share_slack():

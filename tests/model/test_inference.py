@@ -345,7 +345,9 @@ def test_units_translation_and_yaw_do_not_change_a_single_label(shipped, mug, kn
 
     rng = np.random.default_rng(seed)
     # a sparse upload too: the service repeats its points up to 2,048, and each must keep its own label
-    for points, class_id in ((mug[0], 4), (knife[0], 3), (knife[0][::4], 3)):
+    # and a knife on its edge, which the card lays flat by its own axes (model.geometry.pose.LieFlatRule)
+    on_edge = knife[0] @ Rotation.from_euler("x", 90, degrees=True).as_matrix().T
+    for points, class_id in ((mug[0], 4), (knife[0], 3), (knife[0][::4], 3), (on_edge, 3)):
         metres = points.astype(np.float64) * 0.1  # the examples are in the unit sphere
         base = shipped.segment(metres, class_id)
         moved = (metres @ yaw_rotation(rng).T + rng.uniform(-1.0, 1.0, 3)) * 1000.0
@@ -377,6 +379,20 @@ def test_a_mug_in_an_unknown_pose_is_turned_upright_along_its_body_axis(shipped,
     seg = shipped.segment((points @ turn.T).astype(np.float32), 4, orientation="any")
     assert abs(np.dot(seg.up, turn @ [0, 0, 1])) > np.cos(np.radians(5))
     assert object_iou(seg.labels, truth).mean > 0.85
+
+
+@pytest.mark.parametrize("degrees", [90, -70])
+def test_a_knife_sent_up_but_standing_on_its_edge_is_laid_flat_and_segmented(shipped, knife, degrees):
+    """A knife rests on its flat side, as the network learnt it; one sent z-up standing on its
+    edge (in a block, or a voxel map in its grid's own axes) is laid flat first by the card's
+    ``pose.lie_flat``, and one lying flat keeps the up it was sent with."""
+    points, truth = knife
+    assert "knife" in shipped.up_prior.lie_flat.classes
+    turn = Rotation.from_euler("x", degrees, degrees=True).as_matrix()
+    seg = shipped.segment((points @ turn.T).astype(np.float32), 3)
+    assert abs(np.dot(seg.up, turn @ [0, 0, 1])) > np.cos(np.radians(5))
+    assert object_iou(seg.labels, truth).mean > 0.85
+    assert shipped.segment(points, 3).up == (0.0, 0.0, 1.0)
 
 
 def test_a_card_naming_an_unknown_body_axis_class_is_refused(shipped):
