@@ -13,6 +13,9 @@ mug turned upright along one keeps that tilt. A mug's body is a surface of revol
 side normals are all square to its axis, so for the classes the card names the direction least
 present in the surface normals is the up axis itself (``body_axis``), and the two ways along it
 are the only candidates, when the normals single it out clearly enough.
+
+A z-up cloud keeps its up, but for the classes the card lays flat (``LieFlatRule``): a knife
+rests on its flat side, and one sent standing on its edge is turned onto it first.
 """
 
 from __future__ import annotations
