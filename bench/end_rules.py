@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,6 +91,60 @@ def suggested(gains: dict[Setting, dict[str, list[float]]]) -> tuple[Setting, li
     return best, kept(gains[best])
 
 
+@dataclass(frozen=True)
+class Sweep:
+    """A rule's grid served on each set of objects (validation, real): per set label, the
+    protocols' scores without the rule (``base``) and with each setting (``grid``), for the
+    classes ``names``; what a rule's bench page reports and suggests from."""
+
+    names: list[str]
+    base: dict[str, dict[str, ProtocolScores]]
+    grid: dict[Setting, dict[str, dict[str, ProtocolScores]]]
+
+    def present(self, label: str) -> list[str]:
+        """The classes of ``names`` that set ``label`` holds objects of."""
+        return [n for n in self.names if n in self.base[label][PROTOCOLS[0]].scores.per_class]
+
+    @property
+    def columns(self) -> list[tuple[str, str]]:
+        return [(label, n) for label in self.base for n in self.present(label)]
+
+    def suggestion(self) -> tuple[Setting, list[str]]:
+        """``suggested`` on each setting's per-class gains over the protocols' mean, a gain per set."""
+        gains = {
+            setting: {
+                n: [protocol_mean(r[label], n) - protocol_mean(self.base[label], n) for label in self.base if n in self.present(label)]
+                for n in self.names
+            }
+            for setting, r in self.grid.items()
+        }
+        return suggested(gains)
+
+    def table(self, settings: Sequence[str]) -> list[str]:
+        """Markdown: a row per setting (headed ``settings``) and a first row without the rule; each
+        cell a class's protocols' mean in one set, and its gain."""
+        columns = self.columns
+        lines = [
+            "| " + " | ".join(settings) + " | " + " | ".join(f"{n} ({label})" for label, n in columns) + " |",
+            "|---" * (len(columns) + len(settings)) + "|",
+            "| " + "– | " * len(settings) + " | ".join(f"{protocol_mean(self.base[label], n):.2f}" for label, n in columns) + " |",
+        ]
+        for setting, r in self.grid.items():
+            means = [(protocol_mean(r[label], n), protocol_mean(self.base[label], n)) for label, n in columns]
+            cells = [f"{mean:.2f} ({mean - without:+.2f})" for mean, without in means]
+            lines.append("| " + " | ".join(f"{v:g}" for v in setting) + " | " + " | ".join(cells) + " |")
+        return lines
+
+    def comparisons(self, best: Setting, kept: list[str]) -> list[str]:
+        """Markdown: per set, each protocol without and with the suggested setting (none where no
+        class takes it)."""
+        lines: list[str] = []
+        for label in self.base if kept else ():
+            title = f"{label.capitalize()}, per protocol, with the suggestion"
+            lines += ["", *comparison(title, self.base[label], self.grid[best][label], self.present(label))]
+        return lines
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(add_help=False)
     parser.add_argument("rule", choices=sorted(GRIDS))
@@ -113,15 +168,8 @@ def main(argv: list[str] | None = None) -> None:
         for setting in itertools.product(*grid_spec.values)
     }
 
-    def present(label: str) -> list[str]:
-        return [n for n in names if n in base[label][PROTOCOLS[0]].scores.per_class]
-
-    gains = {
-        setting: {n: [protocol_mean(r[label], n) - protocol_mean(base[label], n) for label in sets if n in present(label)] for n in names}
-        for setting, r in grid.items()
-    }
-    best, kept = suggested(gains)
-    columns = [(label, n) for label in sets for n in present(label)]
+    sweep = Sweep(names, base, grid)
+    best, kept = sweep.suggestion()
     lines = [
         f"# {grid_spec.title}",
         "",
@@ -132,14 +180,8 @@ def main(argv: list[str] | None = None) -> None:
         f"{', '.join(grid_spec.settings)} of the grid. Each cell: the class's mIoU averaged over the protocols with "
         "the rule, and in brackets its gain over the served path without it (the first row).",
         "",
-        "| " + " | ".join(grid_spec.settings) + " | " + " | ".join(f"{n} ({label})" for label, n in columns) + " |",
-        "|---" * (len(columns) + len(grid_spec.settings)) + "|",
-        "| " + "– | " * len(grid_spec.settings) + " | ".join(f"{protocol_mean(base[label], n):.2f}" for label, n in columns) + " |",
+        *sweep.table(grid_spec.settings),
     ]
-    for setting, r in grid.items():
-        means = [(protocol_mean(r[label], n), protocol_mean(base[label], n)) for label, n in columns]
-        cells = [f"{mean:.2f} ({mean - without:+.2f})" for mean, without in means]
-        lines.append("| " + " | ".join(f"{v:g}" for v in setting) + " | " + " | ".join(cells) + " |")
     lines += [
         "",
         f"Suggested (a class takes the rule where its gains add up to {MARGIN} or more and no set loses): "
@@ -147,10 +189,7 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{name} {value:g}" for name, value in zip(grid_spec.settings, best, strict=True))
         + ".",
     ]
-    for label in sets if kept else ():
-        title = f"{label.capitalize()}, per protocol, with the suggestion"
-        lines += ["", *comparison(title, base[label], grid[best][label], present(label))]
-    write_page(args.out, lines)
+    write_page(args.out, lines + sweep.comparisons(best, kept))
 
 
 if __name__ == "__main__":

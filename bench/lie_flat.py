@@ -25,8 +25,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from end_rules import MARGIN, suggested
-from served import comparison, protocol_mean, served_arguments, served_segmenter, write_page
+from end_rules import MARGIN, Sweep
+from served import served_arguments, served_segmenter, write_page
 
 from model.classes import CLASSES
 from model.data.dataset import load_split
@@ -71,15 +71,8 @@ def main(argv: list[str] | None = None) -> None:
         for setting in itertools.product(MIN_TILT_DEG, MAX_RATIO)
     }
 
-    def present(label: str) -> list[str]:
-        return [n for n in names if n in base[label][PROTOCOLS[0]].scores.per_class]
-
-    gains = {
-        setting: {n: [protocol_mean(r[label], n) - protocol_mean(base[label], n) for label in sets if n in present(label)] for n in names}
-        for setting, r in grid.items()
-    }
-    best, kept = suggested(gains)
-    columns = [(label, n) for label in sets for n in present(label)]
+    sweep = Sweep(names, base, grid)
+    best, kept = sweep.suggestion()
     lines = [
         "# Lying flat",
         "",
@@ -92,14 +85,8 @@ def main(argv: list[str] | None = None) -> None:
         "averaged over the protocols with the rule, and in brackets its gain over the served path without it (the first "
         "row). `any_pose` finds its own up and is the same in every row.",
         "",
-        "| min tilt (deg) | max ratio | " + " | ".join(f"{n} ({label})" for label, n in columns) + " |",
-        "|---" * (len(columns) + 2) + "|",
-        "| – | – | " + " | ".join(f"{protocol_mean(base[label], n):.2f}" for label, n in columns) + " |",
+        *sweep.table(("min tilt (deg)", "max ratio")),
     ]
-    for setting, r in grid.items():
-        means = [(protocol_mean(r[label], n), protocol_mean(base[label], n)) for label, n in columns]
-        cells = [f"{mean:.2f} ({mean - without:+.2f})" for mean, without in means]
-        lines.append(f"| {setting[0]:g} | {setting[1]:g} | " + " | ".join(cells) + " |")
     turned = {
         label: int(sum(LieFlatRule(frozenset(names), *best).up(segmenter.sample(o.points)[1], o.class_id) is not None for o in objects))
         for label, objects in sets.items()
@@ -112,10 +99,7 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{label} {turned[label]} of {len(objects)}" for label, objects in sets.items())
         + ".",
     ]
-    for label in sets if kept else ():
-        title = f"{label.capitalize()}, per protocol, with the suggestion"
-        lines += ["", *comparison(title, base[label], grid[best][label], present(label))]
-    write_page(args.out, lines)
+    write_page(args.out, lines + sweep.comparisons(best, kept))
 
 
 if __name__ == "__main__":
