@@ -2,8 +2,9 @@
 
     python bench/end_rules.py end_check [--weights weights/graspseg_dgcnn.pt] [--data data]
     python bench/end_rules.py width_step [...]
+    python bench/end_rules.py guard_step [...]
 
-Two rules refine a part the card draws as an end segment (knives), after it:
+Three rules refine a part the card draws as an end segment (knives), after it:
 
 - ``end_check`` (``model.geometry.end_check``) draws the segment from the other end of the
   principal axis where the network's graspable probability over the last ``tail`` of the length
@@ -11,7 +12,10 @@ Two rules refine a part the card draws as an end segment (knives), after it:
   than ``ratio`` times as many points;
 - ``width_step`` (``model.geometry.width_step``) moves the segment's edge, within ``window`` of
   the network's, to where the spread across the object over ``band`` on the part's side falls
-  furthest below that on the other side.
+  furthest below that on the other side;
+- ``guard_step`` (``model.geometry.guard_step``) ends the segment at the handle's side of a guard
+  (a ``slice`` of the length whose spread across the object is ``factor`` times its
+  neighbours') that the network's part runs over.
 
 The rule is tried with every setting of its grid on the classes the card draws as an end
 segment (the others have no end segment to refine), for the validation objects and, when the
@@ -43,6 +47,7 @@ from model.data.protocols import PROTOCOLS
 from model.evaluation.protocols import LabelledObject, ProtocolScores, real_objects, score_protocols, synthetic_objects
 from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
+from model.geometry.guard_step import GuardStep
 from model.geometry.width_step import WidthStep
 from model.inference import Segmenter
 
@@ -66,6 +71,9 @@ GRIDS = {
     "end_check": Grid(EndCheck, "End check", ("margin", "tail", "ratio"), ((0.5, 0.75), (0.05, 0.1), (1.0, 1.25, 1.5, 2.0, 3.0))),
     # window and band in the unit sphere's units (the object's farthest point is 1 from its centre)
     "width_step": Grid(WidthStep, "Width step", ("window", "band"), ((0.06, 0.12, 0.18), (0.03, 0.06, 0.09))),
+    # slice in the unit sphere's units (a 32-cell voxel map's cell is about 0.06 along a knife),
+    # factor the guard's spread over its neighbours'
+    "guard_step": Grid(GuardStep, "Guard step", ("slice", "factor"), ((0.06, 0.08, 0.1, 0.12), (1.25, 1.5, 2.0))),
 }
 
 Setting = tuple[float, ...]
@@ -73,7 +81,7 @@ Setting = tuple[float, ...]
 
 def scores_with(segmenter: Segmenter, objects: list[LabelledObject], rule: EndSegment | None, key: str) -> dict[str, ProtocolScores]:
     """Every protocol's scores of ``objects`` served with ``rule`` as the segmenter's rule ``key``
-    (the rule's card key: ``end_check``, ``width_step``)."""
+    (the rule's card key: ``end_check``, ``width_step``, ``guard_step``)."""
     setattr(segmenter, key, rule)
     return score_protocols(segmenter, objects, progress=False)
 

@@ -140,6 +140,15 @@ class EndCheckCard(EndSegmentCard):
     ratio: float = Field(ge=1)
 
 
+class GuardStepCard(EndSegmentCard):
+    """Class names whose graspable part is cut back to the handle's side of a guard, the slice
+    length and the factor a guard's spread must reach over its neighbours'
+    (model.geometry.guard_step)."""
+
+    slice: float = Field(gt=0)
+    factor: float = Field(gt=1)
+
+
 class FillsCard(BaseModel):
     """Class name -> fills of a smaller upload averaged (model.geometry.resample.Fills)."""
 
@@ -162,6 +171,7 @@ class PostprocessCard(BaseModel):
     end_segment: EndSegmentCard | None = None
     end_check: EndCheckCard | None = None
     width_step: ProfileStepCard | None = None
+    guard_step: GuardStepCard | None = None
     cap_step: ProfileStepCard | None = None
 
 

@@ -24,6 +24,7 @@ from model.data.dataset import TRAINING_UPSAMPLE, graspable_share_table, load_sp
 from model.geometry.cap_step import CapStep
 from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
+from model.geometry.guard_step import GuardStep
 from model.geometry.neighbourhood import GRAPHS, MAX_RINGS, SPACING_NEIGHBOURS
 from model.geometry.pose import (
     LIKELIHOOD_WEIGHT,
@@ -181,12 +182,13 @@ _RULE_SOURCES = {
     EndSegment.CARD_KEY: "model.geometry.end_segment; chosen by bench/postprocess.py",
     EndCheck.CARD_KEY: "model.geometry.end_check; chosen by bench/end_rules.py",
     WidthStep.CARD_KEY: "model.geometry.width_step; chosen by bench/end_rules.py",
+    GuardStep.CARD_KEY: "model.geometry.guard_step; chosen by bench/end_rules.py",
     CapStep.CARD_KEY: "model.geometry.cap_step; chosen by bench/cap_step.py",
 }
 
 
 def _with_rule(fields: dict, rule: EndSegment) -> dict:
-    """The card's fields with one class rule's section (end segment, end check, width step, cap step) under
+    """The card's fields with one class rule's section (end segment, end check, width step, guard step, cap step) under
     ``postprocess`` replaced; a rule naming no class is recorded so, and served as none."""
     card = {**rule.as_card(), "source": _RULE_SOURCES[rule.CARD_KEY]}
     return {**fields, "postprocess": {**fields.get("postprocess", {}), rule.CARD_KEY: card}}
@@ -244,13 +246,15 @@ def rescript(
     end_check: EndCheck | None = None,
     width_step: WidthStep | None = None,
     lie_flat: LieFlatRule | None = None,
+    guard_step: GuardStep | None = None,
 ) -> dict:
     """Exported weights exported again with the current network code: the same parameters, every
     recorded field of their card (training, pose prior, smoothing) kept, the metrics dropped, since
     what is served changed and must be evaluated again (``graspseg-evaluate --write-card``).
     For a change to how the network computes, or to the card's logit shift (``shift``), end
     segment classes (``end_segment``, none when empty), end-check classes (``end_check``, none
-    when empty), width-step classes (``width_step``, none when empty), cap-step classes
+    when empty), width-step classes (``width_step``, none when empty), guard-step classes
+    (``guard_step``, none when empty), cap-step classes
     (``cap_step``, none when empty), upsampling (``upsample``), per-class up-axis weights
     (``pose_weights``, none when empty), body-axis classes (``body_axis``), lie-flat classes
     (``lie_flat``, none when empty), graspable-share slack
@@ -263,7 +267,7 @@ def rescript(
     fields["rescripted_from"] = {"version": old["version"], "sha256": old["sha256"]}
     if shift is not None:
         fields["postprocess"] = {**fields.get("postprocess", {}), "logit_shift": _shift_card(shift)}
-    for rule in (end_segment, end_check, width_step, cap_step):
+    for rule in (end_segment, end_check, width_step, guard_step, cap_step):
         if rule is not None:
             fields = _with_rule(fields, rule)
     if upsample is not None:
@@ -358,6 +362,13 @@ def main(argv: list[str] | None = None) -> None:
         "checkpoint, the card's for exported weights",
     )
     parser.add_argument(
+        "--guard-step",
+        default=None,
+        help="classes whose end segment is cut back to the handle's side of a guard, after the width step, NAME,... "
+        "such as knife (chosen by bench/end_rules.py, with its slice and factor); 'none' for no class; default: "
+        "none for a checkpoint, the card's for exported weights",
+    )
+    parser.add_argument(
         "--cap-step",
         default=None,
         help="classes whose graspable part's edge is moved to where the radius steps out, after the end segment, NAME,... "
@@ -427,6 +438,7 @@ def main(argv: list[str] | None = None) -> None:
     cap = _option(parser, "--cap-step", args.cap_step, CapStep.parse, "give class names such as bottle, or none")
     check = _option(parser, "--end-check", args.end_check, EndCheck.parse, "give class names such as knife, or none")
     width = _option(parser, "--width-step", args.width_step, WidthStep.parse, "give class names such as knife, or none")
+    guard = _option(parser, "--guard-step", args.guard_step, GuardStep.parse, "give class names such as knife, or none")
     fills = _option(parser, "--fills", args.fills, Fills.parse, f"give NAME=COUNT pairs, counts 1 to {MAX_FILLS}, such as mug=4, or none")
     if card_path(args.checkpoint).exists():
         rescript(
@@ -444,6 +456,7 @@ def main(argv: list[str] | None = None) -> None:
             check,
             width,
             lie_flat,
+            guard,
         )
         return
     state = torch.load(args.checkpoint, weights_only=False, map_location="cpu")
@@ -482,7 +495,7 @@ def main(argv: list[str] | None = None) -> None:
         fields["postprocess"] = {"smoothing": {**smoothing.as_card(), "source": "model.geometry.smoothing; chosen by bench/postprocess.py"}}
     if shift is not None and shift.offsets:
         fields.setdefault("postprocess", {})["logit_shift"] = _shift_card(shift)
-    for rule in (end, check, width, cap):
+    for rule in (end, check, width, guard, cap):
         if rule is not None and rule.classes:
             fields = _with_rule(fields, rule)
     if fills is not None:

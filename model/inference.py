@@ -21,6 +21,7 @@ from model.card import ModelCard
 from model.geometry.cap_step import CapStep
 from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
+from model.geometry.guard_step import GuardStep
 from model.geometry.neighbourhood import Neighbourhood, neighbourhood
 from model.geometry.normalize import normalize_points, to_network_frame
 from model.geometry.pose import UpPrior, candidate_frames, rotation_to_z
@@ -63,6 +64,8 @@ class Segmentation:
     end_check: bool = False
     # whether its edge was moved to where the object narrows (model.geometry.width_step)
     width_step: bool = False
+    # whether it was cut back to the handle's side of a guard (model.geometry.guard_step)
+    guard_step: bool = False
     # whether the graspable part's edge was moved to the radius step (model.geometry.cap_step)
     cap_step: bool = False
     # fills of a smaller upload averaged (model.geometry.resample.Fills), and each one's
@@ -130,6 +133,7 @@ class Segmenter:
         self.end_segment = EndSegment.from_card(recorded)
         self.end_check = EndCheck.from_card(recorded)
         self.width_step = WidthStep.from_card(recorded)
+        self.guard_step = GuardStep.from_card(recorded)
         self.cap_step = CapStep.from_card(recorded)
         self.fills = Fills.from_card(recorded)
         if not 1 <= max_fills <= MAX_FILLS:
@@ -145,7 +149,7 @@ class Segmenter:
     def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
         class's logit shift, then the smoothing along its (N, k) mesh neighbours, then the end
-        segment, the end check, the width step and the cap step along its (N, 3) network-frame
+        segment, the end check, the width step, the guard step and the cap step along its (N, 3) network-frame
         points. One place, so that what ``bench/`` scores is what a request gets."""
         out = probabilities
         if self.shift is not None:
@@ -158,6 +162,8 @@ class Segmenter:
             out = self.end_check.apply(out, points, class_id)
         if self.width_step is not None:
             out = self.width_step.apply(out, points, class_id)
+        if self.guard_step is not None:
+            out = self.guard_step.apply(out, points, class_id)
         if self.cap_step is not None:
             out = self.cap_step.apply(out, points, class_id)
         return out
@@ -271,6 +277,7 @@ class Segmenter:
             end_segment=self.end_segment is not None and self.end_segment.applies(class_id),
             end_check=self.end_check is not None and self.end_check.applies(class_id),
             width_step=self.width_step is not None and self.width_step.applies(class_id),
+            guard_step=self.guard_step is not None and self.guard_step.applies(class_id),
             cap_step=self.cap_step is not None and self.cap_step.applies(class_id),
         )
 

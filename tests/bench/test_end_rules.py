@@ -8,6 +8,7 @@ import numpy as np
 from model.data.protocols import PROTOCOLS
 from model.evaluation.protocols import LabelledObject, ProtocolScores
 from model.geometry.end_check import EndCheck
+from model.geometry.guard_step import GuardStep
 from model.geometry.width_step import WidthStep
 from model.inference import Segmenter
 from model.metrics import SegmentationScores
@@ -33,7 +34,7 @@ def test_scores_with_serves_the_rule_it_is_given_and_none_after(random_weights):
     points = rng.normal(size=(600, 3)) * [0.1, 0.02, 0.005]
     labels = (points[:, 0] < -0.05).astype(np.uint8)
     objects = [LabelledObject(3, points, labels, points, labels)]
-    for rule in (EndCheck(("knife",)), WidthStep(("knife",))):
+    for rule in (EndCheck(("knife",)), WidthStep(("knife",)), GuardStep(("knife",))):
         with_rule = bench.scores_with(segmenter, objects, rule, rule.CARD_KEY)
         assert getattr(segmenter, rule.CARD_KEY) == rule and set(with_rule) == {"tabletop", "single_view", "sparse", "voxel", "any_pose"}
         assert all(0 <= r.scores.per_class["knife"] <= 100 for r in with_rule.values())

@@ -256,3 +256,19 @@ def test_the_share_slack_is_recorded_in_the_pose_prior_and_kept_when_not_given(p
     with pytest.raises(SystemExit):
         main([str(posed), "--out", str(tmp_path / "bad.pt"), "--share-slack", "1.5"])
     assert "slack must be in [0, 1)" in capsys.readouterr().err
+
+
+def test_guard_step_classes_are_recorded_with_slice_and_factor_and_none_removes_them(random_weights, tmp_path, capsys):
+    from model.geometry.guard_step import FACTOR, SLICE
+
+    stepped, kept, cleared = tmp_path / "stepped.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
+    main([str(random_weights), "--out", str(stepped), "--version", "9.9.9", "--guard-step", "knife"])
+    rule = json.loads(stepped.with_suffix(".json").read_text())["postprocess"]["guard_step"]
+    assert (rule["classes"], rule["slice"], rule["factor"]) == (["knife"], SLICE, FACTOR)
+    main([str(stepped), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
+    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["guard_step"]["classes"] == ["knife"]
+    main([str(stepped), "--out", str(cleared), "--version", "9.9.11", "--guard-step", "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["guard_step"]["classes"] == []
+    with pytest.raises(SystemExit):
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--guard-step", "spoon"])
+    assert "class names such as knife" in capsys.readouterr().err

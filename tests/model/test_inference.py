@@ -302,6 +302,37 @@ def test_the_cards_width_step_comes_after_the_end_check_and_only_for_its_classes
     np.testing.assert_allclose(scissors.probability, without.segment(points, 5).probability, atol=1e-6)
 
 
+def test_the_cards_guard_step_comes_after_the_width_step_and_only_for_its_classes(shipped):
+    from model.geometry.guard_step import GuardStep
+    from model.geometry.normalize import normalize_points, to_network_frame
+
+    # a toy knife in metres, 0.24 long: a handle 0.016 high and 0.008 thick, a guard 0.08 high from
+    # x = -0.035 to -0.025, a blade 0.024 high and 0.002 thick
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-0.12, 0.12, 2048)
+    height = np.where(x < -0.035, 0.016, np.where(x < -0.025, 0.08, 0.024))
+    thickness = np.where(x < -0.025, 0.004, 0.001)
+    points = np.column_stack([x, rng.uniform(-0.5, 0.5, 2048) * height, rng.uniform(-1, 1, 2048) * thickness]) + [0.4, -0.2, 0.05]
+    card = shipped.card.as_dict()
+    # the shipped network stops this handle at the guard; a large logit shift carries the part over
+    # it, as the network does on real knives (the test shows where the rule runs; bench/end_rules.py
+    # which settings pay)
+    rules = {k: v for k, v in card.get("postprocess", {}).items() if k != "guard_step"}
+    rules["logit_shift"] = {**rules["logit_shift"], "offsets": {**rules["logit_shift"]["offsets"], "knife": 4.0}}
+    without = Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": rules}))
+    rule = GuardStep(("knife",), factor=1.5)
+    served = Segmenter(shipped.network, ModelCard.parse({**card, "postprocess": {**rules, "guard_step": rule.as_card()}}))
+    raw, answer = without.segment(points, 3), served.segment(points, 3)
+    assert answer.guard_step and not raw.guard_step
+    framed = to_network_frame(normalize_points(points, np.float64)[0])  # 2,048 points: sent as they are
+    np.testing.assert_array_equal(answer.labels, rule.apply(raw.probability, framed, 3) > 0.5)
+    ends = [points[labels.astype(bool), 0].max() - 0.4 for labels in (raw.labels, answer.labels)]  # where the part ends
+    assert ends[0] > -0.025 and -0.036 < ends[1] < -0.025  # carried over the guard, then cut back to it
+    scissors = served.segment(points, 5)  # the same cloud sent as scissors: no rule
+    assert not scissors.guard_step
+    np.testing.assert_allclose(scissors.probability, without.segment(points, 5).probability, atol=1e-6)
+
+
 def test_the_cards_end_segment_comes_after_the_smoothing_and_only_for_its_classes(shipped, knife):
     from model.geometry.end_segment import EndSegment
 
