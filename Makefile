@@ -7,17 +7,18 @@ PORT ?= 8000
 # the run `make export` ships: the fine-tune by default, RUN=runs/graspseg_dgcnn after `make train`
 RUN ?= runs/graspseg_dgcnn_finetune
 # the version the exported card records: set it for a new release (make export VERSION=1.4.0)
-VERSION ?= 1.11.0
+VERSION ?= 1.12.0
 # the post-processing the card serves after the network, chosen on validation by bench/postprocess.py
 # (docs/model.md): a checkpoint's export records none unless told; tests/test_release.py holds
 # these to the shipped card
 SHIFT ?= bottle=0.5,eyeglasses=0.5,headphones=0.25,knife=-0.25,mug=1.25,scissors=0.25
 END_SEGMENT ?= knife
-# the end-segment classes whose end is checked against the blunter end, and whose edge is moved to
-# where the object narrows (bench/end_rules.py); their settings are model.geometry.end_check's and
-# model.geometry.width_step's
+# the end-segment classes whose end is checked against the blunter end, whose edge is moved to
+# where the object narrows, and whose part is cut back before a guard (bench/end_rules.py); their
+# settings are model.geometry.end_check's, model.geometry.width_step's and model.geometry.guard_step's
 END_CHECK ?= knife
 WIDTH_STEP ?= knife
+GUARD_STEP ?= knife
 # the classes whose graspable edge is moved to where the radius steps out (bench/cap_step.py); the
 # window and band are model.geometry.cap_step's
 CAP_STEP ?= bottle
@@ -87,7 +88,7 @@ finetune: dataset  ## the shipped weights fine-tuned by the shipped fine-tune re
 export: dataset  ## $(RUN)'s best epoch to weights/graspseg_dgcnn.pt and its card, then its test metrics
 	$(BIN)/graspseg-export $(RUN)/best.pt --out weights/graspseg_dgcnn.pt --version $(VERSION) --graph $(GRAPH) \
 		--logit-shift $(SHIFT) --end-segment $(END_SEGMENT) --end-check $(END_CHECK) \
-		--width-step $(WIDTH_STEP) --cap-step $(CAP_STEP) --pose-weights $(POSE_WEIGHTS) \
+		--width-step $(WIDTH_STEP) --guard-step $(GUARD_STEP) --cap-step $(CAP_STEP) --pose-weights $(POSE_WEIGHTS) \
 		--body-axis $(BODY_AXIS) --lie-flat $(LIE_FLAT) --share-slack $(SHARE_SLACK) --fills $(FILLS)
 	$(BIN)/graspseg-evaluate --weights weights/graspseg_dgcnn.pt --data data --protocols all --write-card
 

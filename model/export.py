@@ -364,7 +364,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--guard-step",
         default=None,
-        help="classes whose end segment is cut back to the handle's side of a guard, after the width step, NAME,... "
+        help="classes whose end segment is cut back to where a guard begins, after the width step, NAME,... "
         "such as knife (chosen by bench/end_rules.py, with its slice and factor); 'none' for no class; default: "
         "none for a checkpoint, the card's for exported weights",
     )

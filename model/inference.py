@@ -149,8 +149,8 @@ class Segmenter:
     def postprocess(self, probabilities: np.ndarray, class_id: int, neighbours: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The card's rules after the network: (N,) graspable probabilities of one cloud, the
         class's logit shift, then the smoothing along its (N, k) mesh neighbours, then the end
-        segment, the end check, the width step, the guard step and the cap step along its (N, 3) network-frame
-        points. One place, so that what ``bench/`` scores is what a request gets."""
+        segment, the end check, the width step, the guard step and the cap step along its (N, 3)
+        network-frame points. One place, so that what ``bench/`` scores is what a request gets."""
         out = probabilities
         if self.shift is not None:
             out = self.shift.apply(out, class_id)
@@ -198,7 +198,7 @@ class Segmenter:
         ``"any"``: its pose is unknown, so the up axis is found first (six candidate poses on
         one shared neighbourhood, model.geometry.pose), about six times the network's time. ``views`` > 1
         averages that many test-time views (model.geometry.views), a forward pass each. The
-        card's rules (logit shift, smoothing, end segment, end check, width step, cap step), if any, come last, after
+        card's rules (logit shift, smoothing, end segment, end check, width step, guard step, cap step), if any, come last, after
         the pose is chosen and the views averaged. An upload smaller than the network's count is filled up
         the card's number of times for its class (``fills`` overrides it), each fill on its own
         neighbourhood and with its own rules, and the fills' probabilities are averaged; the pose

@@ -8,6 +8,7 @@ from pathlib import Path
 from model.geometry.cap_step import CapStep
 from model.geometry.end_check import EndCheck
 from model.geometry.end_segment import EndSegment
+from model.geometry.guard_step import GuardStep
 from model.geometry.pose import BodyAxisRule, LieFlatRule, parse_class_weights
 from model.geometry.resample import Fills
 from model.geometry.width_step import WidthStep
@@ -41,6 +42,10 @@ def test_make_export_serves_the_shipped_end_check_with_its_margin_tail_and_ratio
 
 def test_make_export_serves_the_shipped_width_step_with_its_window_and_band():
     assert WidthStep.parse(makefile_default("WIDTH_STEP")) == WidthStep.from_card(CARD)
+
+
+def test_make_export_serves_the_shipped_guard_step_with_its_slice_and_factor():
+    assert GuardStep.parse(makefile_default("GUARD_STEP")) == GuardStep.from_card(CARD)
 
 
 def test_make_export_serves_the_shipped_cap_step_with_its_window_and_band():

@@ -135,7 +135,7 @@ def results_page(card: dict) -> str:
         f"Written by `{metrics['command']} --write-card --results docs/results.md` from the card of "
         f"`weights/{card['file']}` (sha256 `{card['sha256']}`), as served: a knife on its edge laid flat (the card's "
         "`pose.lie_flat`), the network, then the card's rules (logit shift, smoothing, end segment, end check, width "
-        "step, cap step), on each of the fills the card gives a small upload's "
+        "step, guard step, cap step), on each of the fills the card gives a small upload's "
         "class, averaged. IoU in percent: per object the mean of the graspable and non-graspable part IoUs; class "
         "mIoU the mean over objects; gmIoU the mean over classes present. `realdata` is `../shared/realdata` (mugs and "
         "knives only), read in place.",

@@ -1,20 +1,20 @@
-"""A handle's part cut back to the handle's side of a guard.
+"""A knife's handle part cut back to where a guard begins.
 
 Why: many real knives have a guard or a bolster between handle and blade, a short stretch far
 wider across the knife than both the handle and the blade beside it. A gripper cannot close on
-it, and the generated knives label it with the blade, but on real voxel maps and scans the
-network and the end segment often carry the handle's part over the guard and on into the blade.
-Along the knife the guard is a peak of the spread across it (along the second principal axis, the
-blade's height): this rule looks for the widest slice that is at least ``factor`` times as wide
-as the ``BAND_SLICES`` slices on each side of it, from a tenth of the length past the part's end
-(a pommel at the butt is not a guard) to the network's cut, and where one lies wholly before the
-cut, ends the part where the guard begins (its first point outside the handle's cross-section,
-so that the cut does not hang on where a slice starts). It only ever shortens the part, and changes
+it, and the generated knives label it with the blade, but on real voxel maps the network and the
+end segment often carry the handle's part over the guard and on into the blade. Along the knife
+the guard is a peak of the spread across it (along the second principal axis, the blade's
+height): this rule looks for the widest slice that is at least ``factor`` times as wide as the
+``BAND_SLICES`` slices on each side of it, from a tenth of the length past the part's end (a
+pommel at the butt is not a guard) to the network's cut. Where one lies wholly before the cut,
+the part ends where the guard begins: its first point outside the handle's cross-section, so
+that the cut does not hang on where a slice starts. It only ever shortens the part, and changes
 nothing where no slice stands out or where the network's cut is already in or before the guard's
 slice (the generated knives, whose guards the network leaves out). Which classes take it, and
-its slice length and factor, are chosen by
-``bench/end_rules.py`` (``docs/guard_step.md``) and recorded in the weights card
-(``postprocess.guard_step``); weights whose card names none are served without it.
+its slice length and factor, are chosen by ``bench/end_rules.py`` (``docs/guard_step.md``) and
+recorded in the weights card (``postprocess.guard_step``); weights whose card names none are
+served without it.
 
 Like the other end rules it reads the principal axes and distances only, its lengths in the
 network frame's unit sphere, so the labels do not depend on the units, offset or yaw the cloud

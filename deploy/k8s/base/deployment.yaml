@@ -32,7 +32,7 @@ spec:
           type: RuntimeDefault
       containers:
         - name: graspseg
-          image: localhost/graspseg:1.11.0
+          image: localhost/graspseg:1.12.0
           imagePullPolicy: IfNotPresent
           ports:
             - name: http

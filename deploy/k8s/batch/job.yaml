@@ -25,7 +25,7 @@ spec:
           type: RuntimeDefault
       containers:
         - name: segment
-          image: localhost/graspseg:1.11.0
+          image: localhost/graspseg:1.12.0
           command: ["graspseg-segment", "--list", "/etc/graspseg/files.txt", "--shard-count", "4", "--out", "/data/labels"]
           resources:
             requests:

@@ -8,7 +8,7 @@ resources:
 images:
   - name: localhost/graspseg
     newName: registry.example.com/robotics/graspseg
-    newTag: 1.11.0
+    newTag: 1.12.0
 replicas:
   - name: graspseg
     count: 3
