@@ -13,9 +13,9 @@ Three rules refine a part the card draws as an end segment (knives), after it:
 - ``width_step`` (``model.geometry.width_step``) moves the segment's edge, within ``window`` of
   the network's, to where the spread across the object over ``band`` on the part's side falls
   furthest below that on the other side;
-- ``guard_step`` (``model.geometry.guard_step``) ends the segment at the handle's side of a guard
-  (a ``slice`` of the length whose spread across the object is ``factor`` times its
-  neighbours') that the network's part runs over.
+- ``guard_step`` (``model.geometry.guard_step``) ends the segment where a guard begins (a
+  ``slice`` of the length whose spread across the object is ``factor`` times its neighbours')
+  that the network's part runs over.
 
 The rule is tried with every setting of its grid on the classes the card draws as an end
 segment (the others have no end segment to refine), for the validation objects and, when the

@@ -141,9 +141,8 @@ class EndCheckCard(EndSegmentCard):
 
 
 class GuardStepCard(EndSegmentCard):
-    """Class names whose graspable part is cut back to the handle's side of a guard, the slice
-    length and the factor a guard's spread must reach over its neighbours'
-    (model.geometry.guard_step)."""
+    """Class names whose graspable part is cut back to where a guard begins, the slice length
+    and the factor a guard's spread must reach over its neighbours' (model.geometry.guard_step)."""
 
     slice: float = Field(gt=0)
     factor: float = Field(gt=1)

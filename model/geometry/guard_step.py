@@ -29,6 +29,7 @@ from typing import ClassVar
 import numpy as np
 
 from model.geometry.end_segment import EndSegment, from_part_end, relabel
+from model.geometry.profile_step import slice_stds
 
 # ``bench/end_rules.py``'s choice: slice length in the unit sphere's units (radius 1), and how
 # many times the median spread of its neighbours a guard's slice must be
@@ -42,13 +43,17 @@ START = 0.1  # share of the length past the part's end before which no guard is 
 
 def slice_spreads(along: np.ndarray, across: np.ndarray, length: float) -> np.ndarray:
     """The standard deviation of ``across`` in each slice of ``length`` along ``along`` (from
-    its lowest value), NaN where a slice holds fewer than ``MIN_POINTS`` points."""
-    index = np.floor((along - along.min()) / length).astype(int)
-    count = np.bincount(index).astype(np.float64)
-    held = np.maximum(count, 1.0)
-    mean = np.bincount(index, across) / held
-    spread = np.sqrt(np.maximum(np.bincount(index, across**2) / held - mean**2, 0.0))
-    return np.where(count >= MIN_POINTS, spread, np.nan)
+    its lowest value; ``model.geometry.profile_step.slice_stds`` over the sorted points), NaN
+    where a slice holds fewer than ``MIN_POINTS`` points."""
+    order = np.argsort(along, kind="stable")
+    heights = along[order] - along.min()
+    edges = np.arange(int(heights[-1] // length) + 2) * length
+    bounds = np.searchsorted(heights, edges, "left")
+    starts, stops = bounds[:-1], bounds[1:]
+    held = stops - starts >= MIN_POINTS
+    spread = np.full(len(starts), np.nan)
+    spread[held] = slice_stds(across[order], starts[held], stops[held])
+    return spread
 
 
 def guard_slice(spreads: np.ndarray, first: int, last: int, factor: float) -> int | None:
