@@ -5,7 +5,11 @@ import pytest
 import torch
 
 from model.export import example_inputs, export, main, training_lineage
+from model.geometry.cap_step import CapStep
+from model.geometry.end_check import EndCheck
+from model.geometry.guard_step import GuardStep
 from model.geometry.pose import BODY_AXIS_MAX_RATIO, LIE_FLAT_MAX_RATIO, BodyAxisRule, LieFlatRule
+from model.geometry.width_step import WidthStep
 from model.inference import Segmenter
 from model.network.dgcnn import DGCNNPartSeg
 from model.weights import WeightsError, load_torchscript
@@ -99,54 +103,6 @@ def test_a_logit_shift_is_recorded_in_the_card_and_none_removes_it(random_weight
     with pytest.raises(SystemExit):
         main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--logit-shift", "cup=1"])
     assert "NAME=OFFSET pairs" in capsys.readouterr().err
-
-
-def test_cap_step_classes_are_recorded_with_window_and_band_and_none_removes_them(random_weights, tmp_path, capsys):
-    from model.geometry.cap_step import BAND, WINDOW
-
-    stepped, kept, cleared = tmp_path / "stepped.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
-    main([str(random_weights), "--out", str(stepped), "--version", "9.9.9", "--cap-step", "bottle"])
-    rule = json.loads(stepped.with_suffix(".json").read_text())["postprocess"]["cap_step"]
-    assert (rule["classes"], rule["window"], rule["band"]) == (["bottle"], WINDOW, BAND)
-    main([str(stepped), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
-    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["cap_step"]["classes"] == ["bottle"]
-    main([str(stepped), "--out", str(cleared), "--version", "9.9.11", "--cap-step", "none"])
-    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["cap_step"]["classes"] == []
-    with pytest.raises(SystemExit):
-        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--cap-step", "jar"])
-    assert "class names such as bottle" in capsys.readouterr().err
-
-
-def test_end_check_classes_are_recorded_with_margin_and_tail_and_none_removes_them(random_weights, tmp_path, capsys):
-    from model.geometry.end_check import MARGIN, TAIL
-
-    checked, kept, cleared = tmp_path / "checked.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
-    main([str(random_weights), "--out", str(checked), "--version", "9.9.9", "--end-check", "knife"])
-    rule = json.loads(checked.with_suffix(".json").read_text())["postprocess"]["end_check"]
-    assert (rule["classes"], rule["margin"], rule["tail"]) == (["knife"], MARGIN, TAIL)
-    main([str(checked), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
-    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["end_check"]["classes"] == ["knife"]
-    main([str(checked), "--out", str(cleared), "--version", "9.9.11", "--end-check", "none"])
-    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["end_check"]["classes"] == []
-    with pytest.raises(SystemExit):
-        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--end-check", "spoon"])
-    assert "class names such as knife" in capsys.readouterr().err
-
-
-def test_width_step_classes_are_recorded_with_window_and_band_and_none_removes_them(random_weights, tmp_path, capsys):
-    from model.geometry.width_step import BAND, WINDOW
-
-    stepped, kept, cleared = tmp_path / "stepped.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
-    main([str(random_weights), "--out", str(stepped), "--version", "9.9.9", "--width-step", "knife"])
-    rule = json.loads(stepped.with_suffix(".json").read_text())["postprocess"]["width_step"]
-    assert (rule["classes"], rule["window"], rule["band"]) == (["knife"], WINDOW, BAND)
-    main([str(stepped), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
-    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["width_step"]["classes"] == ["knife"]
-    main([str(stepped), "--out", str(cleared), "--version", "9.9.11", "--width-step", "none"])
-    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["width_step"]["classes"] == []
-    with pytest.raises(SystemExit):
-        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--width-step", "spoon"])
-    assert "class names such as knife" in capsys.readouterr().err
 
 
 def test_end_segment_classes_are_recorded_in_the_card_and_none_removes_them(random_weights, tmp_path, capsys):
@@ -258,17 +214,20 @@ def test_the_share_slack_is_recorded_in_the_pose_prior_and_kept_when_not_given(p
     assert "slack must be in [0, 1)" in capsys.readouterr().err
 
 
-def test_guard_step_classes_are_recorded_with_slice_and_factor_and_none_removes_them(random_weights, tmp_path, capsys):
-    from model.geometry.guard_step import FACTOR, SLICE
-
+@pytest.mark.parametrize(
+    ("rule", "name", "unknown"),
+    [(CapStep, "bottle", "jar"), (EndCheck, "knife", "spoon"), (WidthStep, "knife", "spoon"), (GuardStep, "knife", "spoon")],
+)
+def test_class_rules_are_recorded_with_their_settings_and_none_removes_them(rule, name, unknown, random_weights, tmp_path, capsys):
+    flag, key = "--" + rule.CARD_KEY.replace("_", "-"), rule.CARD_KEY
     stepped, kept, cleared = tmp_path / "stepped.pt", tmp_path / "kept.pt", tmp_path / "cleared.pt"
-    main([str(random_weights), "--out", str(stepped), "--version", "9.9.9", "--guard-step", "knife"])
-    rule = json.loads(stepped.with_suffix(".json").read_text())["postprocess"]["guard_step"]
-    assert (rule["classes"], rule["slice"], rule["factor"]) == (["knife"], SLICE, FACTOR)
+    main([str(random_weights), "--out", str(stepped), "--version", "9.9.9", flag, name])
+    recorded = json.loads(stepped.with_suffix(".json").read_text())["postprocess"][key]
+    assert {k: v for k, v in recorded.items() if k != "source"} == rule((name,)).as_card()  # every setting at its default
     main([str(stepped), "--out", str(kept), "--version", "9.9.10"])  # exported again: the card's rule kept
-    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"]["guard_step"]["classes"] == ["knife"]
-    main([str(stepped), "--out", str(cleared), "--version", "9.9.11", "--guard-step", "none"])
-    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"]["guard_step"]["classes"] == []
+    assert json.loads(kept.with_suffix(".json").read_text())["postprocess"][key]["classes"] == [name]
+    main([str(stepped), "--out", str(cleared), "--version", "9.9.11", flag, "none"])
+    assert json.loads(cleared.with_suffix(".json").read_text())["postprocess"][key]["classes"] == []
     with pytest.raises(SystemExit):
-        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), "--guard-step", "spoon"])
-    assert "class names such as knife" in capsys.readouterr().err
+        main([str(random_weights), "--out", str(tmp_path / "bad.pt"), flag, unknown])
+    assert f"class names such as {name}" in capsys.readouterr().err
